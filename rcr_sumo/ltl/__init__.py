@@ -1,0 +1,57 @@
+"""LTL for rcr-sumo: parse formulas, translate them to state-based Büchi automata.
+
+    from rcr_sumo.ltl import parse, to_buchi
+    ba = to_buchi(parse("F goal & G !road"))
+    [e.target for e in ba.edges_from(ba.initial) if e.guard.holds({"goal"})]
+"""
+
+from rcr_sumo.ltl.buchi import BuchiAutomaton, Edge, to_buchi
+from rcr_sumo.ltl.guards import Cube, Guard
+from rcr_sumo.ltl.normal import to_nnf
+from rcr_sumo.ltl.syntax import (
+    FALSE,
+    MAX_NESTING,
+    TRUE,
+    Formula,
+    always,
+    conj,
+    disj,
+    eventually,
+    iff,
+    implies,
+    neg,
+    next_,
+    parse,
+    prop,
+    release,
+    to_spin,
+    until,
+    weak_until,
+)
+
+__all__ = [
+    "FALSE",
+    "MAX_NESTING",
+    "TRUE",
+    "BuchiAutomaton",
+    "Cube",
+    "Edge",
+    "Formula",
+    "Guard",
+    "always",
+    "conj",
+    "disj",
+    "eventually",
+    "iff",
+    "implies",
+    "neg",
+    "next_",
+    "parse",
+    "prop",
+    "release",
+    "to_buchi",
+    "to_nnf",
+    "to_spin",
+    "until",
+    "weak_until",
+]

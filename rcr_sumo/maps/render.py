@@ -1,0 +1,122 @@
+"""Pictures of semantic maps: labels with a legend, a scale bar and the data's credit.
+
+Later stages draw on top of :func:`draw_semantic_map` (trajectories, relaxed regions).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from rcr_sumo.errors import InputError
+from rcr_sumo.maps.semantic_map import Label, SemanticMap
+
+LABEL_COLOURS = {
+    Label.UNKNOWN: "#f4f4f2",
+    Label.SIDEWALK: "#b8b2a7",
+    Label.CROSSWALK: "#f2d43d",
+    Label.ROAD: "#4a4a55",
+    Label.GRASS: "#7fbf5f",
+    Label.BUILDING: "#c9785d",
+}
+LABEL_NAMES = {
+    Label.UNKNOWN: "off map / unknown",
+    Label.SIDEWALK: "sidewalk",
+    Label.CROSSWALK: "crosswalk",
+    Label.ROAD: "road",
+    Label.GRASS: "grass",
+    Label.BUILDING: "building",
+}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only; never open a window
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def nice_scale_length_m(width_m: float) -> float:
+    """A round length (1, 2, 5 x 10^k m) of about a fifth of the map's width."""
+    target = max(width_m / 5.0, 1e-6)
+    power = 10.0 ** np.floor(np.log10(target))
+    for step in (5.0, 2.0, 1.0):
+        if step * power <= target:
+            return step * power
+    return power
+
+
+def draw_semantic_map(ax, semantic: SemanticMap, *, legend: bool = True, scale_bar: bool = True):
+    """Draw the labels on ``ax`` in SUMO's x/y metres (north up)."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    colours = ListedColormap([LABEL_COLOURS[label] for label in Label])
+    norm = BoundaryNorm(np.arange(len(Label) + 1) - 0.5, len(Label))
+    xmin, ymin, xmax, ymax = semantic.bounds_m
+    ax.imshow(
+        semantic.labels, origin="lower", extent=(xmin, xmax, ymin, ymax), cmap=colours,
+        norm=norm, interpolation="nearest",
+    )
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+    if legend:
+        present = np.unique(semantic.labels)
+        handles = [
+            Patch(facecolor=LABEL_COLOURS[Label(v)], edgecolor="#333333", label=LABEL_NAMES[Label(v)])
+            for v in present
+        ]
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    if scale_bar:
+        _draw_scale_bar(ax, semantic)
+
+
+def _draw_scale_bar(ax, semantic: SemanticMap) -> None:
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    width_m, _ = semantic.size_m
+    length_m = nice_scale_length_m(width_m)
+    label = f"{length_m / 1000:g} km" if length_m >= 1000 else f"{length_m:g} m"
+    bar = AnchoredSizeBar(
+        ax.transData, length_m, label, loc="lower right", pad=0.6, sep=4, frameon=True,
+        size_vertical=max(width_m / 300.0, semantic.resolution_m),
+    )
+    bar.patch.set_alpha(0.8)
+    ax.add_artist(bar)
+
+
+def render_semantic_map(
+    semantic: SemanticMap,
+    output: str | Path,
+    *,
+    title: str | None = None,
+    credit: str | None = None,
+    dpi: int = 150,
+) -> Path:
+    """Write a PNG (or any format matplotlib knows by the suffix) of the semantic map."""
+    output = Path(output)
+    if output.suffix.lower() not in {".png", ".pdf", ".svg", ".jpg", ".jpeg"}:
+        raise InputError(f"cannot write a picture to {output}: use a .png, .pdf, .svg or .jpg name")
+    plt = _pyplot()
+    width_m, height_m = semantic.size_m
+    aspect = height_m / width_m if width_m > 0 else 1.0
+    fig_width_in = 9.0
+    fig, ax = plt.subplots(figsize=(fig_width_in, min(max(fig_width_in * aspect * 0.78, 3.5), 14)))
+    try:
+        draw_semantic_map(ax, semantic)
+        ax.set_title(title or f"{semantic.metadata.get('net', 'semantic map')} "
+                     f"({semantic.resolution_m:g} m cells)")
+        if credit:
+            fig.text(0.01, 0.01, credit, fontsize=7, color="#555555")
+        fig.tight_layout()
+        output.parent.mkdir(parents=True, exist_ok=True)
+        partial = output.with_name(f".{output.stem}.partial{output.suffix}")
+        fig.savefig(partial, dpi=dpi)
+        partial.replace(output)
+    finally:
+        plt.close(fig)
+    return output

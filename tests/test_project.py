@@ -1,0 +1,80 @@
+"""The house rules, checked: stage layering, the one libsumo importer, README vs CI."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+from tests.conftest import REPO_ROOT
+
+PACKAGE = REPO_ROOT / "rcr_sumo"
+
+# Pipeline floors: a module may import its own room and rooms on lower floors only.
+FLOORS = {
+    "errors": 0, "sumo_tools": 0,
+    "maps": 1, "ltl": 1, "recording": 1,
+    "regions": 2, "sim": 2, "analysis": 2,
+    "planning": 3,
+    "relaxation": 4,
+    "navigator": 5, "scenario": 5,
+    "evaluation": 6,
+    "cli": 7, "commands": 7,
+}
+SUMO_BRIDGE = PACKAGE / "sim" / "sumo_bridge.py"
+
+
+def _room(path: Path) -> str:
+    parts = path.relative_to(PACKAGE).with_suffix("").parts
+    return parts[0]
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+    return names
+
+
+def _modules():
+    return [p for p in PACKAGE.rglob("*.py") if p.name != "__init__.py" or p.parent != PACKAGE]
+
+
+def test_every_room_has_a_floor():
+    rooms = {_room(p) for p in _modules()}
+    assert rooms <= set(FLOORS), f"rooms without a floor: {rooms - set(FLOORS)}"
+
+
+def test_stages_import_only_lower_stages():
+    offences = []
+    for path in _modules():
+        room = _room(path)
+        for name in _imports(path):
+            if not name.startswith("rcr_sumo."):
+                continue
+            target = name.split(".")[1]
+            if target in FLOORS and target != room and FLOORS[target] >= FLOORS[room]:
+                offences.append(f"{path.relative_to(REPO_ROOT)} imports {name}")
+    assert not offences, "\n".join(offences)
+
+
+def test_only_the_sumo_bridge_imports_libsumo():
+    offenders = [
+        str(path.relative_to(REPO_ROOT))
+        for path in _modules()
+        if path != SUMO_BRIDGE and {"libsumo", "traci"} & {n.split(".")[0] for n in _imports(path)}
+    ]
+    assert not offenders
+
+
+def test_ci_runs_exactly_the_readme_test_command():
+    readme = (REPO_ROOT / "README.md").read_text()
+    match = re.search(r"<!-- test-command -->\s*```(?:sh|bash)?\n(.+?)\n```", readme, re.S)
+    assert match, "README.md must show the test command after <!-- test-command -->"
+    command = match.group(1).strip()
+    ci_lines = [line.strip() for line in (REPO_ROOT / ".ci" / "run").read_text().splitlines()]
+    assert command in ci_lines
