@@ -1,0 +1,115 @@
+"""Relaxation scores (paper Eqs. 3-5) and the choice of the region to relax.
+
+- distance score ``S_d = 1 - d_constraint / (2 l)`` (Eq. 3), ``d_constraint`` the Manhattan
+  distance from the region's centre to the goal, ``l`` the map size;
+- commonsense score ``S_c`` (Eq. 4, see :mod:`rcr_sumo.relaxation.commonsense`);
+- combined ``S_s = w * S_d + S_c`` (Eq. 5).
+
+The paper's ``w = 3.887`` "makes grass win over a crosswalk when no crosswalk is within
+30 m". Comparing a crosswalk and a lawn, grass wins when the crosswalk is more than
+``D = (S_c(crosswalk) - S_c(grass)) * 2 l / w`` metres farther from the goal; with the
+paper's scores, ``D = 30 m`` holds for ``l = 389 m`` only. :func:`weight_for_crossover`
+turns the meaning into a weight on any map: ``w = (S_c(crosswalk) - S_c(grass)) * 2 l / D``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from enum import Enum
+
+from rcr_sumo.errors import InputError
+from rcr_sumo.relaxation.commonsense import CommonsenseSource
+
+PAPER_WEIGHT = 3.887
+PAPER_CROSSOVER_M = 30.0
+
+
+class Scoring(Enum):
+    """Which terms of Eq. 5 rank the candidates (the paper's method and its ablations)."""
+
+    COMBINED = "combined"
+    DISTANCE_ONLY = "distance-only"
+    COMMONSENSE_ONLY = "commonsense-only"
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A constrained region that could be relaxed."""
+
+    region: str  # its proposition, e.g. "crosswalk_12"
+    label: str  # its class, e.g. "crosswalk"
+    centre_xy_m: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class ScoredCandidate:
+    candidate: Candidate
+    d_constraint_m: float
+    distance_score: float  # S_d
+    commonsense_score: float  # S_c
+    combined_score: float  # S_s = w S_d + S_c
+    rank_score: float  # the score the scoring mode ranks by
+
+    def as_record(self) -> dict:
+        """A plain dict for logs."""
+        return {
+            "region": self.candidate.region,
+            "label": self.candidate.label,
+            "centre_xy_m": list(self.candidate.centre_xy_m),
+            "d_constraint_m": self.d_constraint_m,
+            "S_d": self.distance_score,
+            "S_c": self.commonsense_score,
+            "S_s": self.combined_score,
+            "rank_score": self.rank_score,
+        }
+
+
+def manhattan_m(a_xy_m: tuple[float, float], b_xy_m: tuple[float, float]) -> float:
+    return abs(a_xy_m[0] - b_xy_m[0]) + abs(a_xy_m[1] - b_xy_m[1])
+
+
+def distance_score(d_constraint_m: float, map_size_m: float) -> float:
+    """Eq. 3, ``1 - d / (2 l)``: 1 at the goal, 0 two map sizes away."""
+    if map_size_m <= 0:
+        raise InputError(f"map size must be positive, got {map_size_m}")
+    return 1.0 - d_constraint_m / (2.0 * map_size_m)
+
+
+def weight_for_crossover(
+    crossover_m: float,
+    map_size_m: float,
+    crosswalk_score: float,
+    grass_score: float,
+) -> float:
+    """The ``w`` of Eq. 5 at which grass beats a crosswalk ``crossover_m`` farther away."""
+    if crossover_m <= 0:
+        raise InputError(f"the grass-over-crosswalk distance must be positive, got {crossover_m}")
+    if crosswalk_score <= grass_score:
+        raise InputError(
+            "the crossover weight needs crosswalks to score above grass on commonsense "
+            f"(got crosswalk {crosswalk_score:.3f}, grass {grass_score:.3f})"
+        )
+    return (crosswalk_score - grass_score) * 2.0 * map_size_m / crossover_m
+
+
+def score_candidates(
+    candidates: Iterable[Candidate],
+    goal_xy_m: tuple[float, float],
+    map_size_m: float,
+    commonsense: CommonsenseSource,
+    weight: float,
+    scoring: Scoring = Scoring.COMBINED,
+) -> list[ScoredCandidate]:
+    """Every candidate with its scores, best first (ties broken by region name)."""
+    scored = []
+    for candidate in candidates:
+        d_m = manhattan_m(candidate.centre_xy_m, goal_xy_m)
+        s_d = distance_score(d_m, map_size_m)
+        s_c = commonsense.score(candidate.label)
+        s_s = weight * s_d + s_c
+        rank = {Scoring.COMBINED: s_s, Scoring.DISTANCE_ONLY: s_d,
+                Scoring.COMMONSENSE_ONLY: s_c}[scoring]
+        scored.append(ScoredCandidate(candidate, d_m, s_d, s_c, s_s, rank))
+    scored.sort(key=lambda s: (-s.rank_score, s.candidate.region))
+    return scored
