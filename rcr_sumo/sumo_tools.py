@@ -20,7 +20,9 @@ def sumo_home() -> Path:
     try:
         import sumo  # the eclipse-sumo package
     except ImportError as error:  # pragma: no cover - a broken install
-        raise RcrError("the eclipse-sumo package is not installed: pip install eclipse-sumo") from error
+        raise RcrError(
+            "the eclipse-sumo package is not installed: pip install eclipse-sumo"
+        ) from error
     return Path(sumo.SUMO_HOME)
 
 
@@ -72,11 +74,18 @@ def run_program(
         argv[0] = str(binary(argv[0]))
     try:
         done = subprocess.run(
-            argv, capture_output=True, text=True, env=sumo_env(), timeout=timeout_s, cwd=cwd,
+            argv,
+            capture_output=True,
+            text=True,
+            env=sumo_env(),
+            timeout=timeout_s,
+            cwd=cwd,
             check=False,
         )
     except subprocess.TimeoutExpired as error:
-        raise error_type(f"{what}: {Path(argv[0]).name} did not finish in {timeout_s:.0f} s") from error
+        raise error_type(
+            f"{what}: {Path(argv[0]).name} did not finish in {timeout_s:.0f} s"
+        ) from error
     if done.returncode != 0:
         tail = _last_error_lines(done.stderr or done.stdout)
         code = done.returncode

@@ -12,14 +12,21 @@ PACKAGE = REPO_ROOT / "rcr_sumo"
 
 # Pipeline floors: a module may import its own room and rooms on lower floors only.
 FLOORS = {
-    "errors": 0, "sumo_tools": 0,
-    "maps": 1, "ltl": 1, "recording": 1,
-    "regions": 2, "sim": 2, "analysis": 2,
+    "errors": -1,  # the exception family: below everything
+    "sumo_tools": 0,
+    "maps": 1,
+    "ltl": 1,
+    "recording": 1,
+    "regions": 2,
+    "sim": 2,
+    "analysis": 2,
     "planning": 3,
     "relaxation": 4,
-    "navigator": 5, "scenario": 5,
+    "navigator": 5,
+    "scenario": 5,
     "evaluation": 6,
-    "cli": 7, "commands": 7,
+    "cli": 7,
+    "commands": 7,
 }
 SUMO_BRIDGE = PACKAGE / "sim" / "sumo_bridge.py"
 

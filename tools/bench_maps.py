@@ -9,8 +9,8 @@ with ``shapely.contains_xy`` on its bounding box's cell centres (vectorised, C-b
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
+from functools import partial
 
 import numpy as np
 import shapely
@@ -54,24 +54,28 @@ def main() -> None:
     parser.add_argument("--resolutions", nargs="+", type=float, default=[0.5, 0.25])
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
-    print("| net | resolution | cells | read net + polygons [s] | rasterise [s] "
-          "| shapely reference [s] | ratio | same labels |")
+    print(
+        "| net | resolution | cells | read net + polygons [s] | rasterise [s] "
+        "| shapely reference [s] | ratio | same labels |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for name in args.nets:
         net_files = resolve_net(f"nets/{name}")
-        read_s = statistics.median(
-            best_of(1, lambda: load_elements(net_files))[0] for _ in range(args.repeat)
-        )
-        elements = load_elements(net_files)
+        read_s, elements = best_of(args.repeat, partial(load_elements, net_files))
         for resolution_m in args.resolutions:
-            ours_s, semantic = best_of(args.repeat, lambda: rasterise_elements(elements, resolution_m))
+            ours_s, semantic = best_of(
+                args.repeat, partial(rasterise_elements, elements, resolution_m)
+            )
             ref_s, reference = best_of(
-                args.repeat, lambda: reference_rasterise(elements, resolution_m, semantic.bounds_m)
+                args.repeat,
+                partial(reference_rasterise, elements, resolution_m, semantic.bounds_m),
             )
             same = np.mean(reference == semantic.labels)
             rows, cols = semantic.shape
-            print(f"| {name} | {resolution_m:g} m | {rows * cols / 1e6:.1f} M | {read_s:.2f} "
-                  f"| {ours_s:.3f} | {ref_s:.3f} | {ref_s / ours_s:.1f}x | {same:.5f} |")
+            print(
+                f"| {name} | {resolution_m:g} m | {rows * cols / 1e6:.1f} M | {read_s:.2f} "
+                f"| {ours_s:.3f} | {ref_s:.3f} | {ref_s / ours_s:.1f}x | {same:.5f} |"
+            )
 
 
 if __name__ == "__main__":

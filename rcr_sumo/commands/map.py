@@ -17,14 +17,32 @@ DEFAULT_RESOLUTION_M = 0.5
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("net", help="net folder (nets/NAME), a .net.xml[.gz] file, or a net name")
-    parser.add_argument("-o", "--output", type=Path, default=None,
-                        help="picture to write (default: NAME.png in the current folder)")
-    parser.add_argument("--resolution", type=float, default=DEFAULT_RESOLUTION_M, metavar="M",
-                        help=f"cell size in metres (default {DEFAULT_RESOLUTION_M})")
-    parser.add_argument("--save-map", type=Path, default=None, metavar="FILE.npz",
-                        help="also save the semantic map (labels + metadata) to this file")
-    parser.add_argument("--no-cache", action="store_true",
-                        help="rasterise again even if a cached semantic map is up to date")
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="picture to write (default: NAME.png in the current folder)",
+    )
+    parser.add_argument(
+        "--resolution",
+        type=float,
+        default=DEFAULT_RESOLUTION_M,
+        metavar="M",
+        help=f"cell size in metres (default {DEFAULT_RESOLUTION_M})",
+    )
+    parser.add_argument(
+        "--save-map",
+        type=Path,
+        default=None,
+        metavar="FILE.npz",
+        help="also save the semantic map (labels + metadata) to this file",
+    )
+    parser.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="rasterise again even if a cached semantic map is up to date",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,8 +58,11 @@ def run(args: argparse.Namespace) -> int:
     if args.save_map:
         semantic.save(args.save_map)
     areas = semantic.label_areas_m2()
-    summary = ", ".join(f"{name} {area / 1e4:.2f} ha" for name, area in areas.items()
-                        if area > 0 and name != "unknown")
+    summary = ", ".join(
+        f"{name} {area / 1e4:.2f} ha"
+        for name, area in areas.items()
+        if area > 0 and name != "unknown"
+    )
     rows, cols = semantic.shape
     print(f"{net_files.name}: {cols} x {rows} cells of {semantic.resolution_m:g} m; {summary}")
     print(f"wrote {output}")

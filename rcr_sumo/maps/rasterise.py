@@ -46,9 +46,26 @@ PAINT_ORDER = (Label.GRASS, Label.BUILDING, Label.ROAD, Label.SIDEWALK, Label.CR
 # Vehicle classes that make a lane a road even if pedestrians may use it too (shared space).
 MOTOR_CLASSES = frozenset(
     {
-        "passenger", "private", "taxi", "bus", "coach", "delivery", "truck", "trailer",
-        "motorcycle", "moped", "evehicle", "emergency", "authority", "army", "vip",
-        "tram", "rail_urban", "rail", "rail_electric", "rail_fast",
+        "passenger",
+        "private",
+        "taxi",
+        "bus",
+        "coach",
+        "delivery",
+        "truck",
+        "trailer",
+        "motorcycle",
+        "moped",
+        "evehicle",
+        "emergency",
+        "authority",
+        "army",
+        "vip",
+        "tram",
+        "rail_urban",
+        "rail",
+        "rail_electric",
+        "rail_fast",
     }
 )
 
@@ -83,8 +100,9 @@ def lane_polygon(shape: list[tuple[float, float]], width_m: float) -> Polygon | 
     points = [(float(x), float(y)) for x, y, *_ in shape]
     if len(points) < 2 or width_m <= 0:
         return None
-    area = LineString(points).buffer(width_m / 2.0, cap_style="flat", join_style="mitre",
-                                      mitre_limit=3.0)
+    area = LineString(points).buffer(
+        width_m / 2.0, cap_style="flat", join_style="mitre", mitre_limit=3.0
+    )
     return area if not area.is_empty else None
 
 
@@ -170,7 +188,11 @@ def _valid_polygon(shape) -> Polygon | MultiPolygon | None:
     if not polygon.is_valid:
         polygon = shapely.make_valid(polygon)
         polygon = shapely.union_all(
-            [g for g in getattr(polygon, "geoms", [polygon]) if g.geom_type in ("Polygon", "MultiPolygon")]
+            [
+                g
+                for g in getattr(polygon, "geoms", [polygon])
+                if g.geom_type in ("Polygon", "MultiPolygon")
+            ]
         )
     if polygon.is_empty or polygon.area <= 0:
         return None
@@ -207,7 +229,9 @@ class Grid:
         return Grid(float(x0), float(y0), float(resolution_m), max(rows, 1), max(cols, 1))
 
 
-def polygon_cells(geometry: Polygon | MultiPolygon, grid: Grid) -> tuple[int, int, np.ndarray] | None:
+def polygon_cells(
+    geometry: Polygon | MultiPolygon, grid: Grid
+) -> tuple[int, int, np.ndarray] | None:
     """Cells whose centres lie inside ``geometry``: (row0, col0, mask over its bounding box).
 
     Winding-number scanline: every ring edge adds +1 or -1 (by direction) to the first cell
@@ -302,10 +326,14 @@ def rasterise_elements(
         segments[window][mask] = segment
     meta = dict(metadata or {})
     meta["segment_ids"] = list(segment_ids)
-    return SemanticMap(labels, grid.resolution_m, (grid.origin_x_m, grid.origin_y_m), meta, segments)
+    return SemanticMap(
+        labels, grid.resolution_m, (grid.origin_x_m, grid.origin_y_m), meta, segments
+    )
 
 
-def _network_bounds(elements: list[MapElement], margin_m: float) -> tuple[float, float, float, float]:
+def _network_bounds(
+    elements: list[MapElement], margin_m: float
+) -> tuple[float, float, float, float]:
     network = [e for e in elements if not e.segment_key.startswith("poly:")] or elements
     bounds = np.array([e.geometry.bounds for e in network])
     return (

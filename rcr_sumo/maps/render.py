@@ -58,8 +58,12 @@ def draw_semantic_map(ax, semantic: SemanticMap, *, legend: bool = True, scale_b
     norm = BoundaryNorm(np.arange(len(Label) + 1) - 0.5, len(Label))
     xmin, ymin, xmax, ymax = semantic.bounds_m
     ax.imshow(
-        semantic.labels, origin="lower", extent=(xmin, xmax, ymin, ymax), cmap=colours,
-        norm=norm, interpolation="nearest",
+        semantic.labels,
+        origin="lower",
+        extent=(xmin, xmax, ymin, ymax),
+        cmap=colours,
+        norm=norm,
+        interpolation="nearest",
     )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -67,7 +71,9 @@ def draw_semantic_map(ax, semantic: SemanticMap, *, legend: bool = True, scale_b
     if legend:
         present = np.unique(semantic.labels)
         handles = [
-            Patch(facecolor=LABEL_COLOURS[Label(v)], edgecolor="#333333", label=LABEL_NAMES[Label(v)])
+            Patch(
+                facecolor=LABEL_COLOURS[Label(v)], edgecolor="#333333", label=LABEL_NAMES[Label(v)]
+            )
             for v in present
         ]
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
@@ -82,7 +88,13 @@ def _draw_scale_bar(ax, semantic: SemanticMap) -> None:
     length_m = nice_scale_length_m(width_m)
     label = f"{length_m / 1000:g} km" if length_m >= 1000 else f"{length_m:g} m"
     bar = AnchoredSizeBar(
-        ax.transData, length_m, label, loc="lower right", pad=0.6, sep=4, frameon=True,
+        ax.transData,
+        length_m,
+        label,
+        loc="lower right",
+        pad=0.6,
+        sep=4,
+        frameon=True,
         size_vertical=max(width_m / 300.0, semantic.resolution_m),
     )
     bar.patch.set_alpha(0.8)
@@ -108,8 +120,10 @@ def render_semantic_map(
     fig, ax = plt.subplots(figsize=(fig_width_in, min(max(fig_width_in * aspect * 0.78, 3.5), 14)))
     try:
         draw_semantic_map(ax, semantic)
-        ax.set_title(title or f"{semantic.metadata.get('net', 'semantic map')} "
-                     f"({semantic.resolution_m:g} m cells)")
+        ax.set_title(
+            title
+            or f"{semantic.metadata.get('net', 'semantic map')} ({semantic.resolution_m:g} m cells)"
+        )
         if credit:
             fig.text(0.01, 0.01, credit, fontsize=7, color="#555555")
         fig.tight_layout()

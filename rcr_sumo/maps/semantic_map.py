@@ -64,7 +64,9 @@ class SemanticMap:
     def __post_init__(self) -> None:
         labels = np.asarray(self.labels)
         if labels.ndim != 2 or labels.size == 0:
-            raise MapError(f"a semantic map needs a non-empty 2-D label grid, got shape {labels.shape}")
+            raise MapError(
+                f"a semantic map needs a non-empty 2-D label grid, got shape {labels.shape}"
+            )
         if not np.isfinite(self.resolution_m) or self.resolution_m <= 0:
             raise MapError(f"resolution_m must be positive, got {self.resolution_m}")
         if labels.max(initial=0) > max(Label):
@@ -135,7 +137,9 @@ class SemanticMap:
 
     def with_labels(self, labels: np.ndarray, segments: np.ndarray | None = None) -> SemanticMap:
         """The same grid geometry with other labels (e.g. an agent's partial map)."""
-        return SemanticMap(labels, self.resolution_m, self.origin_xy_m, dict(self.metadata), segments)
+        return SemanticMap(
+            labels, self.resolution_m, self.origin_xy_m, dict(self.metadata), segments
+        )
 
     def label_areas_m2(self) -> dict[str, float]:
         counts = np.bincount(self.labels.ravel(), minlength=len(Label))
@@ -147,7 +151,9 @@ class SemanticMap:
         """Write the map as a compressed ``.npz`` (labels + JSON metadata), atomically."""
         path = Path(path)
         if path.suffix != ".npz":
-            path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+            path = (
+                path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+            )
         header = {
             "format": "rcr-sumo semantic map",
             "format_version": FORMAT_VERSION,
@@ -189,5 +195,9 @@ class SemanticMap:
         if header.get("labels") != expected:
             raise MapError(f"{path} uses another label numbering; rasterise the net again")
         return cls(
-            labels, header["resolution_m"], tuple(header["origin_xy_m"]), header["metadata"], segments
+            labels,
+            header["resolution_m"],
+            tuple(header["origin_xy_m"]),
+            header["metadata"],
+            segments,
         )

@@ -108,8 +108,9 @@ def score_candidates(
         s_d = distance_score(d_m, map_size_m)
         s_c = commonsense.score(candidate.label)
         s_s = weight * s_d + s_c
-        rank = {Scoring.COMBINED: s_s, Scoring.DISTANCE_ONLY: s_d,
-                Scoring.COMMONSENSE_ONLY: s_c}[scoring]
+        rank = {Scoring.COMBINED: s_s, Scoring.DISTANCE_ONLY: s_d, Scoring.COMMONSENSE_ONLY: s_c}[
+            scoring
+        ]
         scored.append(ScoredCandidate(candidate, d_m, s_d, s_c, s_s, rank))
     scored.sort(key=lambda s: (-s.rank_score, s.candidate.region))
     return scored

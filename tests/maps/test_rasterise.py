@@ -15,16 +15,15 @@ from rcr_sumo.maps.rasterise import (
     PAINT_ORDER,
     Grid,
     MapElement,
+    cached_semantic_map,
     lane_label,
     load_elements,
     polygon_cells,
     rasterise_elements,
     rasterise_net,
     read_net,
-    cached_semantic_map,
 )
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
-
 from tests.conftest import SHIPPED_NETS, shipped_net_files
 
 # --- the scanline fill against shapely ----------------------------------------------------
@@ -60,8 +59,13 @@ point = st.tuples(st.floats(-20, 20), st.floats(-20, 20))
 @given(st.lists(point, min_size=3, max_size=12), st.floats(0.2, 2.0))
 def test_fill_matches_shapely_on_random_polygons(points, resolution_m):
     polygon = shapely.make_valid(Polygon(points))
-    polygon = shapely.union_all([g for g in getattr(polygon, "geoms", [polygon])
-                                 if g.geom_type in ("Polygon", "MultiPolygon")])
+    polygon = shapely.union_all(
+        [
+            g
+            for g in getattr(polygon, "geoms", [polygon])
+            if g.geom_type in ("Polygon", "MultiPolygon")
+        ]
+    )
     if polygon.is_empty or polygon.area < 1e-6:
         return
     grid = Grid.covering((-25, -25, 25, 25), resolution_m)
@@ -187,8 +191,9 @@ def test_net_pieces_land_on_their_labels(name):
                 sidewalks.append((middle.x, middle.y))
     assert crossings and sidewalks, f"{name} should have crossings and sidewalks"
     on_crosswalk = semantic.label_at(*np.array(crossings).T) == Label.CROSSWALK
-    on_sidewalk = np.isin(semantic.label_at(*np.array(sidewalks).T),
-                          [Label.SIDEWALK, Label.CROSSWALK])
+    on_sidewalk = np.isin(
+        semantic.label_at(*np.array(sidewalks).T), [Label.SIDEWALK, Label.CROSSWALK]
+    )
     assert on_crosswalk.mean() >= 0.95
     assert on_sidewalk.mean() >= 0.95
 

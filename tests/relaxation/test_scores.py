@@ -58,14 +58,16 @@ def test_scoring_modes_rank_by_their_term():
     crosswalk_far = Candidate("crosswalk_1", "crosswalk", (300.0, 0.0))
     both = [road_near, crosswalk_far]
     distance = score_candidates(both, goal, 400.0, source, PAPER_WEIGHT, Scoring.DISTANCE_ONLY)
-    commonsense = score_candidates(both, goal, 400.0, source, PAPER_WEIGHT,
-                                   Scoring.COMMONSENSE_ONLY)
+    commonsense = score_candidates(
+        both, goal, 400.0, source, PAPER_WEIGHT, Scoring.COMMONSENSE_ONLY
+    )
     assert distance[0].candidate is road_near
     assert commonsense[0].candidate is crosswalk_far
     combined = score_candidates(both, goal, 400.0, source, PAPER_WEIGHT)
     best = combined[0]
-    assert best.combined_score == pytest.approx(PAPER_WEIGHT * best.distance_score
-                                                + best.commonsense_score)
+    assert best.combined_score == pytest.approx(
+        PAPER_WEIGHT * best.distance_score + best.commonsense_score
+    )
 
 
 def test_paper_scores_and_unknown_labels():
@@ -106,8 +108,13 @@ def _unit(angle_deg):
 @pytest.mark.parametrize("prefix", ["/c/en/", ""])
 def test_numberbatch_loader_computes_eq_4(tmp_path, gz, prefix):
     # Vectors in a plane: cosine similarity is the cosine of the angle between them.
-    rows = {"sidewalk": _unit(0), "road": _unit(90), "crosswalk": _unit(30),
-            "bike": _unit(60), "lane": _unit(80)}
+    rows = {
+        "sidewalk": _unit(0),
+        "road": _unit(90),
+        "crosswalk": _unit(30),
+        "bike": _unit(60),
+        "lane": _unit(80),
+    }
     path = _vectors_file(tmp_path, rows, gz=gz, prefix=prefix)
     source = NumberbatchScores.from_file(path, ["crosswalk", "bike_lane"])
     expected = (np.cos(np.radians(30)) - np.cos(np.radians(60)) + 1) / 2

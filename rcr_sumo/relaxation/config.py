@@ -1,0 +1,87 @@
+"""How an episode relaxes: the method and its parameters, validated when built.
+
+Methods (paper section 5):
+
+- ``reactive``: the paper's method: when the trigger fires, relax the best-scoring region;
+- ``zero``: never relax;
+- ``full``: every constraint dropped from the start;
+- ``random``: when the trigger fires, relax a uniformly random candidate (seeded);
+- ``distance-only`` / ``commonsense-only``: the paper's ablations, ranking by S_d or S_c.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from rcr_sumo.errors import InputError
+from rcr_sumo.relaxation.commonsense import CommonsenseSource, PaperScores
+from rcr_sumo.relaxation.scores import PAPER_WEIGHT, Scoring, weight_for_crossover
+
+METHODS = ("reactive", "zero", "full", "random", "distance-only", "commonsense-only")
+DEFAULT_THRESHOLD_M = 10.0
+
+SCORING_OF_METHOD = {
+    "reactive": Scoring.COMBINED,
+    "distance-only": Scoring.DISTANCE_ONLY,
+    "commonsense-only": Scoring.COMMONSENSE_ONLY,
+}
+
+
+@dataclass(frozen=True)
+class RelaxationConfig:
+    """The relaxation method of an episode.
+
+    ``weight`` is Eq. 5's ``w``. Give ``grass_over_crosswalk_m`` instead to set ``w`` from
+    its meaning on the episode's map ("relax grass rather than a crosswalk that is more
+    than this many metres farther from the goal"); see :meth:`weight_for_map`.
+    """
+
+    method: str = "reactive"
+    threshold_m: float = DEFAULT_THRESHOLD_M
+    weight: float | None = PAPER_WEIGHT
+    grass_over_crosswalk_m: float | None = None
+    commonsense: CommonsenseSource = field(default_factory=PaperScores)
+    seed: int = 0  # for ``random``
+    max_relaxations: int = 50  # a bound, so a policy that relaxes uselessly still ends
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InputError(
+                f"unknown relaxation method {self.method!r}; choose one of: {', '.join(METHODS)}"
+            )
+        if not self.threshold_m >= 0:
+            raise InputError(f"relaxation threshold_m must be zero or more, got {self.threshold_m}")
+        if self.weight is not None and self.grass_over_crosswalk_m is not None:
+            raise InputError("give either weight or grass_over_crosswalk_m, not both")
+        if self.weight is None and self.grass_over_crosswalk_m is None:
+            raise InputError("give weight or grass_over_crosswalk_m")
+        if self.weight is not None and not self.weight >= 0:
+            raise InputError(f"relaxation weight must be zero or more, got {self.weight}")
+        if self.grass_over_crosswalk_m is not None and not self.grass_over_crosswalk_m > 0:
+            raise InputError(
+                f"grass_over_crosswalk_m must be positive, got {self.grass_over_crosswalk_m}"
+            )
+        if self.max_relaxations < 1:
+            raise InputError(f"max_relaxations must be at least 1, got {self.max_relaxations}")
+        if self.uses_scores:
+            for label in ("crosswalk", "grass", "road"):
+                self.commonsense.score(label)  # a label with no score fails here, not mid-run
+
+    @property
+    def uses_scores(self) -> bool:
+        return self.method in SCORING_OF_METHOD
+
+    @property
+    def scoring(self) -> Scoring:
+        return SCORING_OF_METHOD.get(self.method, Scoring.COMBINED)
+
+    def weight_for_map(self, map_size_m: float) -> float:
+        """Eq. 5's ``w`` on a map of size ``l = map_size_m``."""
+        if self.weight is not None:
+            return self.weight
+        return weight_for_crossover(
+            self.grass_over_crosswalk_m,
+            map_size_m,
+            self.commonsense.score("crosswalk"),
+            self.commonsense.score("grass"),
+        )

@@ -1,0 +1,152 @@
+"""Scenario files: every key validated, errors name the file and the key."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rcr_sumo.errors import ScenarioError
+from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.scenario import SIDEWALKS_ONLY, load_scenario, sample_start_goal
+from tests.conftest import NETS_DIR
+
+GOOD = f"""
+[scenario]
+net = "{NETS_DIR / "grid"}"
+seed = 3
+time_limit_s = 120
+output = "results"
+
+[traffic]
+kind = "random"
+period_s = 4
+
+[agent]
+start_xy_m = [10.0, 10.0]
+goal_xy_m = [90.0, 10.0]
+
+[sensor]
+range_m = 25
+
+[robot]
+max_speed_mps = 1.2
+
+[relaxation]
+method = "reactive"
+threshold_m = 10
+"""
+
+
+def _write(tmp_path, text, name="s.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_a_good_scenario_loads_with_defaults(tmp_path):
+    scenario = load_scenario(_write(tmp_path, GOOD))
+    assert scenario.name == "s"
+    assert scenario.net.name == "grid"
+    assert scenario.seed == 3 and scenario.time_limit_s == 120.0
+    assert scenario.output_dir == (tmp_path / "results").resolve()
+    assert scenario.traffic.kind == "random" and scenario.traffic.period_s == 4.0
+    assert scenario.traffic.seed == 3  # the scenario's seed unless traffic gives its own
+    assert scenario.task == SIDEWALKS_ONLY
+    assert scenario.robot.max_speed_mps == 1.2 and scenario.robot.dt_s == 0.1
+    assert scenario.sensor.range_m == 25.0
+    assert scenario.relaxation.method == "reactive"
+    assert scenario.relaxation.weight == pytest.approx(3.887)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (("[sensor]", "[sensor]\nrange = 3"), r"sensor\.range: unknown key"),
+        (("[agent]", "[agnet]\n[agent]"), r"agnet: unknown key"),
+        (("seed = 3", 'seed = "three"'), r"scenario\.seed must be int, got 'three'"),
+        (("time_limit_s = 120", "time_limit_s = -5"), r"scenario\.time_limit_s must be positive"),
+        (("period_s = 4", "period_s = true"), r"traffic\.period_s must be float"),
+        (('method = "reactive"', 'method = "magic"'), r"unknown relaxation method 'magic'"),
+        (("threshold_m = 10", "threshold_m = -1"), r"threshold_m must be zero or more"),
+        (('kind = "random"', 'kind = "rush-hour"'), r"traffic\.kind must be one of"),
+        (
+            ("start_xy_m = [10.0, 10.0]", "start_xy_m = [10.0]"),
+            r"agent\.start_xy_m must be \[x, y\]",
+        ),
+        (("goal_xy_m = [90.0, 10.0]", ""), r"agent needs start_xy_m and goal_xy_m"),
+        (("max_speed_mps = 1.2", "max_speed_mps = 0"), r"robot: .*max_speed_mps must be positive"),
+        (("[relaxation]", '[task]\nformula = "F goal & G !road)"\n[relaxation]'), r"task\.formula"),
+        (("[relaxation]", '[task]\nformula = "G !road"\n[relaxation]'), r"must mention .*'goal'"),
+        (("[relaxation]", '[relaxation]\ncommonsense = "nope.txt"'), r"relaxation\.commonsense"),
+    ],
+)
+def test_mistakes_name_the_file_and_key(tmp_path, change, message):
+    old, new = change
+    assert old in GOOD
+    path = _write(tmp_path, GOOD.replace(old, new, 1))
+    with pytest.raises(ScenarioError, match=message) as info:
+        load_scenario(path)
+    assert str(path.resolve()) in str(info.value) or str(path) in str(info.value)
+
+
+def test_unknown_net_and_missing_file(tmp_path):
+    with pytest.raises(ScenarioError, match="scenario.net"):
+        load_scenario(_write(tmp_path, GOOD.replace(str(NETS_DIR / "grid"), "nowhere")))
+    with pytest.raises(ScenarioError, match="does not exist"):
+        load_scenario(tmp_path / "missing.toml")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(_write(tmp_path, "[scenario\nnet = 1"))
+
+
+def _tiny_map() -> SemanticMap:
+    labels = np.full((40, 40), Label.SIDEWALK, dtype=np.uint8)
+    labels[14:22, 14:22] = Label.BUILDING
+    labels[:, 30:] = Label.ROAD
+    return SemanticMap(labels, 1.0, (0.0, 0.0))
+
+
+def test_start_in_a_building_or_goal_off_the_map(tmp_path):
+    semantic = _tiny_map()
+    inside = GOOD.replace("start_xy_m = [10.0, 10.0]", "start_xy_m = [18.0, 18.0]")
+    with pytest.raises(
+        ScenarioError, match=r"agent\.start_xy_m = \[18.0, 18.0\] is inside a building"
+    ):
+        load_scenario(_write(tmp_path, inside), semantic)
+    off = GOOD.replace("goal_xy_m = [90.0, 10.0]", "goal_xy_m = [500.0, 10.0]")
+    with pytest.raises(ScenarioError, match=r"agent\.goal_xy_m = \[500.0, 10.0\] is off the map"):
+        load_scenario(_write(tmp_path, off), semantic)
+
+
+def test_sampled_endpoints_are_on_sidewalks_and_reproducible(tmp_path):
+    text = GOOD.replace(
+        "start_xy_m = [10.0, 10.0]\ngoal_xy_m = [90.0, 10.0]",
+        "[agent.sample]\nseed = 5\nmin_distance_m = 10\nmax_distance_m = 25",
+    )
+    scenario = load_scenario(_write(tmp_path, text))
+    semantic = _tiny_map()
+    first = [scenario.endpoints(semantic, episode) for episode in range(20)]
+    again = [scenario.endpoints(semantic, episode) for episode in range(20)]
+    assert first == again
+    assert len(set(first)) > 10  # episodes differ
+    for start, goal in first:
+        assert semantic.label_at(*start) == Label.SIDEWALK
+        assert semantic.label_at(*goal) == Label.SIDEWALK
+        assert 10.0 <= np.hypot(goal[0] - start[0], goal[1] - start[1]) <= 25.0
+
+
+def test_sampling_keeps_clearance_from_other_labels():
+    semantic = _tiny_map()
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        start, goal = sample_start_goal(semantic, rng, 1.0, 60.0, clearance_m=2.0)
+        for x, y in (start, goal):
+            around = semantic.label_at(
+                np.array([x - 2, x + 2, x, x]), np.array([y, y, y - 2, y + 2])
+            )
+            assert (around == Label.SIDEWALK).all()
+
+
+def test_impossible_sampling_is_a_clear_error():
+    semantic = _tiny_map()
+    with pytest.raises(ScenarioError, match="no two sidewalk points"):
+        sample_start_goal(semantic, np.random.default_rng(0), 500.0, 600.0, attempts=20)
