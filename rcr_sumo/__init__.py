@@ -2,12 +2,17 @@
 
 The package is laid out by pipeline stage; a stage imports only stages below it:
 
-    maps, ltl, recording          (floor 1: geometry and labels, logic, log format)
-    regions, sim, analysis        (floor 2: transition system, worlds, reading logs)
-    planning, relaxation          (floor 3: task plan, paths, DWA; choosing what to relax)
-    navigator, scenario           (floor 4)
-    evaluation                    (floor 5)
-    cli, commands                 (floor 6)
+    errors                        (the exception family, below everything)
+    sumo_tools                    (floor 0: finding SUMO's programs)
+    maps, ltl                     (floor 1: geometry and labels, logic)
+    regions, sim, recording       (floor 2: transition system, worlds, logs)
+    planning, analysis            (floor 3: task plan, paths, DWA; reading logs)
+    relaxation                    (floor 4: choosing what to relax)
+    navigator, scenario           (floor 5)
+    evaluation                    (floor 6)
+    cli, commands                 (floor 7)
+
+tests/test_project.py holds the same table and checks every import against it.
 """
 
 __version__ = "0.1.0"
