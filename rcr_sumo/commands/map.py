@@ -70,9 +70,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def read_credit(folder: Path) -> str | None:
-    """The data credit of a net folder (first line of source/ATTRIBUTION), if any."""
+    """The data credit of a net folder, from source/ATTRIBUTION (its ``Credit:`` line, else
+    its first line that is not the ``Source:`` line)."""
     attribution = folder / "source" / "ATTRIBUTION"
-    if attribution.is_file():
-        lines = [line.strip() for line in attribution.read_text().splitlines() if line.strip()]
-        return lines[0] if lines else None
-    return None
+    if not attribution.is_file():
+        return None
+    lines = [line.strip() for line in attribution.read_text().splitlines() if line.strip()]
+    for line in lines:
+        if line.startswith("Credit:"):
+            return line.removeprefix("Credit:").strip()
+    others = [line for line in lines if not line.startswith("Source:")]
+    return others[0] if others else None

@@ -233,3 +233,42 @@ def test_unknown_net_name_is_a_clear_error(tmp_path):
     with pytest.raises(Exception, match="no net 'atlantis'") as info:
         resolve_net("atlantis", nets_dir=tmp_path)
     assert "RcrError" in [c.__name__ for c in type(info.value).__mro__]
+
+
+def test_map_command_draws_a_picture_with_the_data_credit(tmp_path, capsys):
+    from rcr_sumo.cli import main
+    from rcr_sumo.commands.map import read_credit
+
+    assert (
+        read_credit(shipped_net_files("downtown").folder) == "© OpenStreetMap contributors (ODbL)"
+    )
+    assert "CARLA" in read_credit(shipped_net_files("town10hd").folder)
+    out = tmp_path / "grid.png"
+    saved = tmp_path / "grid.npz"
+    code = main(
+        [
+            "map",
+            str(shipped_net_files("grid").folder),
+            "-o",
+            str(out),
+            "--resolution",
+            "1",
+            "--save-map",
+            str(saved),
+            "--no-cache",
+        ]
+    )
+    assert code == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert SemanticMap.load(saved).resolution_m == 1.0
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_map_command_errors_are_one_line(tmp_path, capsys):
+    from rcr_sumo.cli import main
+
+    assert main(["map", "atlantis"]) == 2
+    assert main(["map", str(shipped_net_files("grid").folder), "-o", str(tmp_path / "x.txt")]) == 2
+    assert main(["map", str(shipped_net_files("grid").folder), "--resolution", "-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and all(line.startswith("rcr-sumo map: error:") for line in err)
