@@ -5,7 +5,7 @@
     [e.target for e in ba.edges_from(ba.initial) if e.guard.holds({"goal"})]
 """
 
-from rcr_sumo.ltl.buchi import BuchiAutomaton, Edge, to_buchi
+from rcr_sumo.ltl.buchi import BuchiAutomaton, Edge, to_buchi, translate
 from rcr_sumo.ltl.guards import Cube, Guard
 from rcr_sumo.ltl.normal import to_nnf
 from rcr_sumo.ltl.syntax import (
@@ -52,6 +52,7 @@ __all__ = [
     "to_buchi",
     "to_nnf",
     "to_spin",
+    "translate",
     "until",
     "weak_until",
 ]

@@ -1,0 +1,703 @@
+"""LTL -> state-based Büchi automaton, in the manner of Gastin & Oddoux (LTL2BA).
+
+Pipeline (each step keeps the language):
+
+1. negation normal form (:mod:`rcr_sumo.ltl.normal`);
+2. very weak alternating automaton (VWAA): its states are sub-formulas, its transitions
+   ``delta(f)`` are pairs (cube, set of successor sub-formulas) in disjunctive normal form;
+   ``U`` sub-formulas are the co-Büchi ("must leave") states;
+3. generalized Büchi automaton (GBA) with transition acceptance: its states are sets of
+   VWAA states (a conjunction of obligations), one acceptance set per ``U`` sub-formula;
+4. degeneralisation with a counter into a state-based Büchi automaton;
+5. simplification: merge parallel edges, drop unreachable and dead states (no accepting
+   cycle reachable), merge bisimilar states (same acceptance, same edges up to merging),
+   repeated until nothing changes.
+
+Dominated transitions are pruned at steps 2 and 3: a transition with a stronger guard, more
+obligations and fewer acceptance marks than another one from the same state adds no word.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+from rcr_sumo.errors import LtlError
+from rcr_sumo.ltl.guards import TOP, Cube, Guard, cube_and, literal_cube
+from rcr_sumo.ltl.normal import to_nnf
+from rcr_sumo.ltl.syntax import Formula, parse
+
+# A VWAA transition: (guard cube, successor obligations).
+VTransition = tuple[Cube, frozenset[Formula]]
+# A GBA transition: (guard cube, successor GBA state, acceptance marks).
+GTransition = tuple[Cube, int, frozenset[int]]
+
+# Safety valves: a formula whose automaton grows beyond these is refused rather than
+# exhausting time or memory.
+MAX_GBA_STATES = 20_000
+MAX_TRANSITIONS = 200_000
+
+
+@dataclass(frozen=True)
+class Edge:
+    """``source --guard--> target``: readable from a letter satisfying ``guard``."""
+
+    source: int
+    guard: Guard
+    target: int
+
+
+@dataclass(frozen=True)
+class BuchiAutomaton:
+    """A state-based Büchi automaton over letters = sets of true propositions.
+
+    A word is accepted iff some run from ``initial`` visits ``accepting`` states infinitely
+    often; an edge is taken on a letter that satisfies its guard.
+    """
+
+    initial: int
+    states: tuple[int, ...]
+    accepting: frozenset[int]
+    edges: tuple[Edge, ...]
+    propositions: frozenset[str]
+    formula: Formula | None = None
+    _by_source: dict[int, tuple[Edge, ...]] = field(
+        default=None, repr=False, compare=False, hash=False  # type: ignore[assignment]
+    )
+
+    def __post_init__(self) -> None:
+        grouped: dict[int, list[Edge]] = {state: [] for state in self.states}
+        for edge in self.edges:
+            grouped[edge.source].append(edge)
+        object.__setattr__(self, "_by_source", {s: tuple(e) for s, e in grouped.items()})
+
+    def edges_from(self, state: int) -> tuple[Edge, ...]:
+        """Outgoing edges of ``state`` (precomputed; cheap to call in a search loop)."""
+        return self._by_source[state]
+
+    def successors(self, state: int, true_props: Iterable[str]) -> tuple[int, ...]:
+        """States reachable from ``state`` by reading the letter ``true_props``."""
+        letter = true_props if isinstance(true_props, (set, frozenset)) else frozenset(true_props)
+        return tuple(e.target for e in self._by_source[state] if e.guard.holds(letter))
+
+    def accepts_lasso(
+        self, prefix: Sequence[Iterable[str]], cycle: Sequence[Iterable[str]]
+    ) -> bool:
+        """Is the ultimately periodic word ``prefix · cycle^ω`` accepted?
+
+        Searches the product of the automaton with the lasso's positions for a reachable
+        cycle through an accepting state.
+        """
+        if not cycle:
+            raise ValueError("the cycle of a lasso word must not be empty")
+        letters = [frozenset(letter) for letter in (*prefix, *cycle)]
+        loop_start = len(prefix)
+
+        def next_position(position: int) -> int:
+            return position + 1 if position + 1 < len(letters) else loop_start
+
+        def successors(node: tuple[int, int]) -> list[tuple[int, int]]:
+            state, position = node
+            after = next_position(position)
+            return [(target, after) for target in self.successors(state, letters[position])]
+
+        reachable = _reachable([(self.initial, 0)], successors)
+        return _has_accepting_cycle(reachable, successors, lambda n: n[0] in self.accepting)
+
+    def to_hoa(self) -> str:
+        """The automaton in Hanoi Omega-Automata format v1, state-based Büchi acceptance."""
+        names = sorted(self.propositions)
+        index = {name: i for i, name in enumerate(names)}
+        title = str(self.formula) if self.formula is not None else "automaton"
+        lines = [
+            "HOA: v1",
+            f"name: {_hoa_string(title)}",
+            f"States: {len(self.states)}",
+            f"Start: {self.initial}",
+            " ".join([f"AP: {len(names)}", *(_hoa_string(n) for n in names)]),
+            "acc-name: Buchi",
+            "Acceptance: 1 Inf(0)",
+            "properties: trans-labels explicit-labels state-acc",
+            "--BODY--",
+        ]
+        for state in self.states:
+            mark = " {0}" if state in self.accepting else ""
+            lines.append(f"State: {state}{mark}")
+            lines.extend(f"[{e.guard.to_hoa(index)}] {e.target}" for e in self.edges_from(state))
+        lines.append("--END--")
+        return "\n".join(lines) + "\n"
+
+    def to_dot(self) -> str:
+        """Graphviz text: accepting states drawn as double circles."""
+        title = str(self.formula) if self.formula is not None else "automaton"
+        lines = [
+            "digraph buchi {",
+            "  rankdir=LR;",
+            f"  label={_dot_string(title)};",
+            '  init [shape=point, label=""];',
+        ]
+        for state in self.states:
+            shape = "doublecircle" if state in self.accepting else "circle"
+            lines.append(f'  {state} [shape={shape}, label="{state}"];')
+        lines.append(f"  init -> {self.initial};")
+        for e in self.edges:
+            lines.append(f"  {e.source} -> {e.target} [label={_dot_string(str(e.guard))}];")
+        lines.append("}")
+        return "\n".join(lines) + "\n"
+
+
+def _hoa_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _dot_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+# ---------------------------------------------------------------------------------------
+# Graph helpers (iterative: automata of big formulas must not hit the recursion limit)
+
+
+def _reachable(starts: Iterable[Hashable], successors: Callable) -> list:
+    seen = dict.fromkeys(starts)
+    stack = list(seen)
+    while stack:
+        for nxt in successors(stack.pop()):
+            if nxt not in seen:
+                seen[nxt] = None
+                stack.append(nxt)
+    return list(seen)
+
+
+def strongly_connected_components(nodes: Iterable, successors: Callable) -> list[list]:
+    """Tarjan's algorithm, iterative. ``successors(n)`` may only yield nodes in ``nodes``."""
+    index: dict = {}
+    low: dict = {}
+    on_stack: set = set()
+    stack: list = []
+    components: list[list] = []
+    counter = 0
+    for root in nodes:
+        if root in index:
+            continue
+        work = [(root, iter(successors(root)))]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            advanced = False
+            for child in children:
+                if child not in index:
+                    index[child] = low[child] = counter
+                    counter += 1
+                    stack.append(child)
+                    on_stack.add(child)
+                    work.append((child, iter(successors(child))))
+                    advanced = True
+                    break
+                if child in on_stack:
+                    low[node] = min(low[node], index[child])
+            if advanced:
+                continue
+            work.pop()
+            if work:
+                parent = work[-1][0]
+                low[parent] = min(low[parent], low[node])
+            if low[node] == index[node]:
+                component = []
+                while True:
+                    member = stack.pop()
+                    on_stack.discard(member)
+                    component.append(member)
+                    if member == node:
+                        break
+                components.append(component)
+    return components
+
+
+def _cyclic_components(nodes: list, successors: Callable) -> list[list]:
+    """Components that contain a cycle (more than one node, or a self-loop)."""
+    return [
+        component
+        for component in strongly_connected_components(nodes, successors)
+        if len(component) > 1 or component[0] in successors(component[0])
+    ]
+
+
+def _has_accepting_cycle(nodes: list, successors: Callable, accepting: Callable) -> bool:
+    return any(
+        any(accepting(node) for node in component)
+        for component in _cyclic_components(nodes, successors)
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# Step 2: very weak alternating automaton
+
+
+def _product(first: Iterable[VTransition], second: Iterable[VTransition]) -> list[VTransition]:
+    """Conjunction of two transition sets: both guards hold, both obligations follow."""
+    result = []
+    second = list(second)
+    for cube_a, targets_a in first:
+        for cube_b, targets_b in second:
+            cube = cube_and(cube_a, cube_b)
+            if cube is not None:
+                result.append((cube, targets_a | targets_b))
+        if len(result) > MAX_TRANSITIONS:
+            raise LtlError(f"formula too large to translate (more than {MAX_TRANSITIONS} "
+                           "transitions from one automaton state)")
+    return result
+
+
+def _prune_vwaa(transitions: Iterable[VTransition]) -> tuple[VTransition, ...]:
+    """Drop transitions implied by another: stronger guard and more obligations."""
+    unique = sorted(set(transitions), key=lambda t: (len(t[1]), len(t[0].pos) + len(t[0].neg)))
+    kept: list[VTransition] = []
+    for cube, targets in unique:
+        if not any(cube.implies(c) and t <= targets for c, t in kept):
+            kept.append((cube, targets))
+    return tuple(kept)
+
+
+class _Vwaa:
+    """Transitions of the alternating automaton, computed on demand and memoised."""
+
+    def __init__(self) -> None:
+        self._delta: dict[Formula, tuple[VTransition, ...]] = {}
+        self._closure: dict[Formula, tuple[frozenset[Formula], ...]] = {}
+
+    def delta(self, formula: Formula) -> tuple[VTransition, ...]:
+        result = self._delta.get(formula)
+        if result is None:
+            result = _prune_vwaa(self._delta_uncached(formula))
+            self._delta[formula] = result
+        return result
+
+    def _delta_uncached(self, formula: Formula) -> list[VTransition]:
+        op, args = formula.op, formula.args
+        nothing: frozenset[Formula] = frozenset()
+        if op == "true":
+            return [(TOP, nothing)]
+        if op == "false":
+            return []
+        if op == "ap":
+            return [(literal_cube(formula.name, True), nothing)]
+        if op == "!":
+            return [(literal_cube(args[0].name, False), nothing)]
+        if op == "&":
+            return self._conjunction(args)
+        if op == "|":
+            return [t for arg in args for t in self.delta(arg)]
+        if op == "X":
+            return [(TOP, targets) for targets in self.closure(args[0])]
+        stay = [(TOP, frozenset((formula,)))]
+        if op == "U":  # b now, or a now and a U b next
+            return [*self.delta(args[1]), *_product(self.delta(args[0]), stay)]
+        if op == "R":  # b now, and (a now or a R b next)
+            return _product(self.delta(args[1]), [*self.delta(args[0]), *stay])
+        raise AssertionError(f"not in negation normal form: {op}")
+
+    def _conjunction(self, args: Sequence[Formula]) -> list[VTransition]:
+        # A conjunction of literals is one cube; building it directly keeps
+        # G(!c1 & ... & !c500) linear instead of quadratic.
+        literals = [a for a in args if a.is_literal]
+        pos = frozenset(a.name for a in literals if a.op == "ap")
+        negs = frozenset(a.args[0].name for a in literals if a.op == "!")
+        if not pos.isdisjoint(negs):
+            return []
+        result: list[VTransition] = [(Cube(pos, negs), frozenset())]
+        for arg in args:
+            if not arg.is_literal:
+                result = _product(result, self.delta(arg))
+        return result
+
+    def closure(self, formula: Formula) -> tuple[frozenset[Formula], ...]:
+        """The formula as a disjunction of obligation sets (``[[f]]`` in the paper)."""
+        result = self._closure.get(formula)
+        if result is None:
+            result = self._closure_uncached(formula)
+            self._closure[formula] = result
+        return result
+
+    def _closure_uncached(self, formula: Formula) -> tuple[frozenset[Formula], ...]:
+        op = formula.op
+        if op == "true":
+            return (frozenset(),)
+        if op == "false":
+            return ()
+        if op == "|":
+            options = [s for arg in formula.args for s in self.closure(arg)]
+        elif op == "&":
+            options = [frozenset()]
+            for arg in formula.args:
+                options = [a | b for a in options for b in self.closure(arg)]
+        else:
+            return (frozenset((formula,)),)
+        # A set containing another one is a stronger obligation: redundant in a disjunction.
+        unique = sorted(set(options), key=len)
+        kept: list[frozenset[Formula]] = []
+        for option in unique:
+            if not any(k <= option for k in kept):
+                kept.append(option)
+        return tuple(kept)
+
+
+# ---------------------------------------------------------------------------------------
+# Step 3: generalized Büchi automaton
+
+
+@dataclass
+class _Gba:
+    """States 0..n-1 (0 initial); transitions per state; ``marks`` acceptance sets."""
+
+    transitions: list[list[GTransition]]
+    marks: int
+
+
+def _until_subformulas(formula: Formula) -> list[Formula]:
+    found: dict[Formula, None] = {}
+    stack = [formula]
+    while stack:
+        current = stack.pop()
+        if current.op == "U":
+            found[current] = None
+        stack.extend(current.args)
+    return sorted(found, key=str)
+
+
+def _build_gba(formula: Formula) -> _Gba:
+    vwaa = _Vwaa()
+    untils = _until_subformulas(formula)
+    states: dict[frozenset[Formula], int] = {frozenset((formula,)): 0}
+    order: list[frozenset[Formula]] = [frozenset((formula,))]
+    transitions: list[list[GTransition]] = []
+    position = 0
+    while position < len(order):
+        obligations = order[position]
+        position += 1
+        combined: list[VTransition] = [(TOP, frozenset())]
+        for obligation in sorted(obligations, key=str):
+            combined = _product(combined, vwaa.delta(obligation))
+        outgoing = []
+        for cube, targets in _prune_vwaa(combined):
+            marks = frozenset(
+                i for i, until in enumerate(untils)
+                if _satisfies_until(until, cube, targets, vwaa)
+            )
+            if targets not in states:
+                if len(order) >= MAX_GBA_STATES:
+                    raise LtlError(f"formula too large to translate (more than "
+                                   f"{MAX_GBA_STATES} automaton states)")
+                states[targets] = len(order)
+                order.append(targets)
+            outgoing.append((cube, targets, marks))
+        transitions.append(_prune_gba_transitions(outgoing))
+    numbered = [
+        [(cube, states[targets], marks) for cube, targets, marks in outgoing]
+        for outgoing in transitions
+    ]
+    return _Gba(numbered, len(untils))
+
+
+def _satisfies_until(until: Formula, cube: Cube, targets: frozenset, vwaa: _Vwaa) -> bool:
+    """Acceptance set of ``a U b``: the obligation is dropped, or fulfilled right now."""
+    if until not in targets:
+        return True
+    return any(
+        until not in fulfil and cube.implies(guard) and fulfil <= targets
+        for guard, fulfil in vwaa.delta(until)
+    )
+
+
+def _prune_gba_transitions(outgoing: list) -> list:
+    """Drop a transition dominated by another: weaker guard, fewer obligations, more marks."""
+    unique = sorted(set(outgoing), key=lambda t: (len(t[1]), -len(t[2])))
+    kept: list = []
+    for cube, targets, marks in unique:
+        if not any(cube.implies(c) and t <= targets and marks <= m for c, t, m in kept):
+            kept.append((cube, targets, marks))
+    return kept
+
+
+def _simplify_gba(gba: _Gba) -> _Gba:
+    """Drop trivial acceptance sets, then merge bisimilar states."""
+    gba = _drop_trivial_marks(gba)
+    count = len(gba.transitions)
+    block = [0] * count
+    while True:
+        signatures: dict[tuple, int] = {}
+        new_block = []
+        for state in range(count):
+            signature = (block[state], frozenset(
+                (cube, block[target], marks) for cube, target, marks in gba.transitions[state]
+            ))
+            new_block.append(signatures.setdefault(signature, len(signatures)))
+        if len(signatures) == len(set(block)):
+            break
+        block = new_block
+    block = new_block
+    # Renumber so that the initial state's block is 0.
+    remap: dict[int, int] = {}
+    for b in [block[0], *block]:
+        remap.setdefault(b, len(remap))
+    merged: list[list[GTransition] | None] = [None] * len(remap)
+    for state in range(count):
+        new_state = remap[block[state]]
+        if merged[new_state] is None:
+            merged[new_state] = _prune_merged(
+                [(c, remap[block[t]], m) for c, t, m in gba.transitions[state]]
+            )
+    return _Gba([m or [] for m in merged], gba.marks)
+
+
+def _prune_merged(outgoing: list[GTransition]) -> list[GTransition]:
+    unique = sorted(set(outgoing), key=lambda t: -len(t[2]))
+    kept: list[GTransition] = []
+    for cube, target, marks in unique:
+        if not any(cube.implies(c) and t == target and marks <= m for c, t, m in kept):
+            kept.append((cube, target, marks))
+    return kept
+
+
+def _drop_trivial_marks(gba: _Gba) -> _Gba:
+    """An acceptance set containing every transition constrains nothing; equal ones merge."""
+    all_transitions = [t for outgoing in gba.transitions for t in outgoing]
+    members: dict[frozenset, int] = {}
+    for mark in range(gba.marks):
+        holders = frozenset(i for i, t in enumerate(all_transitions) if mark in t[2])
+        if len(holders) < len(all_transitions):
+            members.setdefault(holders, mark)
+    renumber = {mark: i for i, mark in enumerate(sorted(members.values()))}
+    transitions = [
+        [(c, t, frozenset(renumber[m] for m in marks if m in renumber)) for c, t, marks in out]
+        for out in gba.transitions
+    ]
+    return _Gba(transitions, len(renumber))
+
+
+# ---------------------------------------------------------------------------------------
+# Step 4: degeneralisation
+
+
+@dataclass
+class _RawBa:
+    """Büchi automaton under construction: edges as {(source, target): [cubes]}."""
+
+    initial: Hashable
+    accepting: set
+    edges: dict[tuple, list[Cube]]
+
+
+def _degeneralize(gba: _Gba) -> _RawBa:
+    """States (q, level): level counts acceptance sets seen in order; level == marks accepts."""
+    marks = gba.marks
+    start = (0, 0)
+    seen = {start}
+    stack = [start]
+    edges: dict[tuple, list[Cube]] = {}
+    while stack:
+        state, level = node = stack.pop()
+        base = 0 if level == marks else level
+        for cube, target, transition_marks in gba.transitions[state]:
+            reached = base
+            while reached < marks and reached in transition_marks:
+                reached += 1
+            successor = (target, reached)
+            edges.setdefault((node, successor), []).append(cube)
+            if successor not in seen:
+                seen.add(successor)
+                stack.append(successor)
+    accepting = {node for node in seen if node[1] == marks}
+    return _RawBa(start, accepting, edges)
+
+
+# ---------------------------------------------------------------------------------------
+# Step 5: simplification of the Büchi automaton
+
+
+def _simplify_ba(raw: _RawBa) -> tuple[Hashable, list, set, dict[tuple, Guard]]:
+    """Merge parallel edges, drop unreachable/dead states, merge bisimilar states."""
+    guards = {key: Guard.of(cubes) for key, cubes in raw.edges.items()}
+    guards = {key: g for key, g in guards.items() if not g.is_false}
+    initial, accepting = raw.initial, set(raw.accepting)
+    while True:
+        before = len(guards)
+        states, accepting, guards = _prune_states(initial, accepting, guards)
+        states, initial, accepting, guards = _merge_bisimilar(states, initial, accepting, guards)
+        states, initial, accepting, guards = _merge_transient(states, initial, accepting, guards)
+        if len(guards) == before and len(states) == len(_states_of(initial, guards)):
+            return initial, states, accepting, guards
+
+
+def _states_of(initial: Hashable, guards: dict[tuple, Guard]) -> set:
+    return {initial} | {s for s, _ in guards} | {t for _, t in guards}
+
+
+def _successor_map(guards: dict[tuple, Guard]) -> dict:
+    successors: dict = {}
+    for source, target in guards:
+        successors.setdefault(source, []).append(target)
+    return successors
+
+
+def _prune_states(initial, accepting: set, guards: dict) -> tuple[list, set, dict]:
+    """Keep states reachable from ``initial`` that can reach an accepting cycle."""
+    successors = _successor_map(guards)
+
+    def succ(node):
+        return successors.get(node, ())
+
+    reachable = _reachable([initial], succ)
+    good_components = [
+        c for c in _cyclic_components(reachable, succ) if any(n in accepting for n in c)
+    ]
+    predecessors: dict = {}
+    for source, target in guards:
+        predecessors.setdefault(target, []).append(source)
+    alive = set(_reachable([n for c in good_components for n in c],
+                           lambda n: predecessors.get(n, ())))
+    reachable_set = set(reachable)
+    keep = [n for n in reachable if n in alive]
+    if initial not in alive:
+        keep = [initial]  # empty language: a lone initial state without edges
+    kept = set(keep) & reachable_set & alive
+    return (keep, accepting & kept,
+            {(s, t): g for (s, t), g in guards.items() if s in kept and t in kept})
+
+
+def _merge_bisimilar(states: list, initial, accepting: set, guards: dict):
+    """Partition refinement: same acceptance, same guard into each block."""
+    block = {state: int(state in accepting) for state in states}
+    outgoing: dict = {state: [] for state in states}
+    for (source, target), guard in guards.items():
+        outgoing[source].append((target, guard))
+    while True:
+        signatures: dict = {}
+        new_block = {}
+        for state in states:
+            per_block: dict[int, list[Guard]] = {}
+            for target, guard in outgoing[state]:
+                per_block.setdefault(block[target], []).append(guard)
+            signature = (block[state], frozenset(
+                # One guard into a block is already simplified; only several need joining.
+                (b, gs[0] if len(gs) == 1 else Guard.of(c for g in gs for c in g.cubes))
+                for b, gs in per_block.items()
+            ))
+            new_block[state] = signatures.setdefault(signature, len(signatures))
+        if len(signatures) == len(set(block.values())):
+            break
+        block = new_block
+    representative: dict[int, Hashable] = {}
+    for state in states:
+        representative.setdefault(block[state], state)
+    rep = {state: representative[block[state]] for state in states}
+    merged: dict[tuple, list[Cube]] = {}
+    for (source, target), guard in guards.items():
+        if rep[source] == source:
+            merged.setdefault((source, rep[target]), []).extend(guard.cubes)
+    new_guards = {key: Guard.of(cubes) for key, cubes in merged.items()}
+    new_states = [s for s in states if rep[s] == s]
+    return new_states, rep[initial], {s for s in accepting if rep[s] == s}, new_guards
+
+
+def _merge_transient(states: list, initial, accepting: set, guards: dict):
+    """Merge a state on no cycle into a state with the very same outgoing edges.
+
+    A run visits a transient state at most once, so its acceptance does not matter; with
+    the same edges it has the same future as the other state (``G(a -> F b)``'s initial
+    state equals its accepting copy).
+    """
+    successors = _successor_map(guards)
+    cyclic = {n for c in _cyclic_components(states, lambda n: successors.get(n, ()))
+              for n in c}
+    outgoing: dict = {state: set() for state in states}
+    for (source, target), guard in guards.items():
+        outgoing[source].add((target, guard))
+    by_edges: dict[frozenset, Hashable] = {}
+    for state in states:
+        if state in cyclic:
+            by_edges.setdefault(frozenset(outgoing[state]), state)
+    rep = {}
+    for state in states:
+        twin = by_edges.get(frozenset(outgoing[state]))
+        rep[state] = twin if state not in cyclic and twin is not None else state
+    if all(rep[s] == s for s in states):
+        return states, initial, accepting, guards
+    # Edges of two merged states into one target need their guards joined.
+    joined: dict[tuple, list[Cube]] = {}
+    for (source, target), guard in guards.items():
+        if rep[source] == source:
+            joined.setdefault((source, rep[target]), []).extend(guard.cubes)
+    new_guards = {key: Guard.of(cubes) for key, cubes in joined.items()}
+    new_states = [s for s in states if rep[s] == s]
+    return new_states, rep[initial], {s for s in accepting if rep[s] == s}, new_guards
+
+
+def _guard_key(guard: Guard) -> tuple:
+    """A cheap total order on guards, for a deterministic state numbering."""
+    return tuple((len(c.pos) + len(c.neg), sorted(c.pos), sorted(c.neg)) for c in guard.cubes)
+
+
+def _number_states(initial, accepting: set, guards: dict) -> tuple:
+    """Breadth-first numbering from the initial state (0), edges in a stable order."""
+    successors: dict = {}
+    for (source, target), guard in guards.items():
+        successors.setdefault(source, []).append((target, guard))
+    number = {initial: 0}
+    queue = [initial]
+    position = 0
+    while position < len(queue):
+        node = queue[position]
+        position += 1
+        for target, _ in sorted(successors.get(node, []), key=lambda tg: _guard_key(tg[1])):
+            if target not in number:
+                number[target] = len(number)
+                queue.append(target)
+    edges = sorted(
+        (Edge(number[s], g, number[t]) for (s, t), g in guards.items()),
+        key=lambda e: (e.source, e.target),
+    )
+    return tuple(range(len(number))), frozenset(number[s] for s in accepting), tuple(edges)
+
+
+# ---------------------------------------------------------------------------------------
+# Entry points
+
+
+def translate(formula: Formula | str) -> BuchiAutomaton:
+    """The Büchi automaton of ``formula`` computed afresh, bypassing the cache (benchmarks)."""
+    formula = parse(formula)
+    automaton = _translate_normal_form.__wrapped__(to_nnf(formula))
+    return replace(automaton, formula=formula,
+                   propositions=automaton.propositions | formula.propositions)
+
+
+@lru_cache(maxsize=512)
+def _translate_normal_form(normal: Formula) -> BuchiAutomaton:
+    gba = _simplify_gba(_build_gba(normal))
+    initial, _states, accepting, guards = _simplify_ba(_degeneralize(gba))
+    states, accepting_numbers, edges = _number_states(initial, accepting, guards)
+    names: set[str] = set(normal.propositions)
+    for edge in edges:
+        names |= edge.guard.propositions
+    return BuchiAutomaton(0, states, accepting_numbers, edges, frozenset(names), normal)
+
+
+@lru_cache(maxsize=512)
+def _translate_formula(formula: Formula) -> BuchiAutomaton:
+    automaton = _translate_normal_form(to_nnf(formula))
+    return replace(automaton, formula=formula,
+                   propositions=automaton.propositions | formula.propositions)
+
+
+def to_buchi(formula: Formula | str) -> BuchiAutomaton:
+    """The state-based Büchi automaton of an LTL formula (a Formula or its text).
+
+    Cached on the formula and on its normal form. ``ba.propositions`` are the formula's
+    propositions (even those simplification made irrelevant, e.g. in ``a | !a``).
+    """
+    return _translate_formula(parse(formula))

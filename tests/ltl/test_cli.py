@@ -1,0 +1,51 @@
+"""``rcr-sumo ltl2ba``: HOA or Graphviz on stdout; bad input is one line and exit 2."""
+
+from __future__ import annotations
+
+import pytest
+
+from rcr_sumo.cli import main
+from tests.ltl.hoa import parse_hoa
+
+
+def test_prints_hoa(capsys):
+    assert main(["ltl2ba", "F goal & G !road"]) == 0
+    out = capsys.readouterr().out
+    header, automaton = parse_hoa(out)
+    assert header["States"] == "2"
+    assert plain_accepts_goal(automaton)
+
+
+def plain_accepts_goal(automaton) -> bool:
+    from tests.ltl.automata import plain_accepts
+
+    return plain_accepts(automaton, [], [frozenset({"goal"})])
+
+
+def test_prints_dot(capsys):
+    assert main(["ltl2ba", "--dot", "[]<>a"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("digraph") and "doublecircle" in out
+
+
+@pytest.mark.parametrize(
+    ("formula", "fragment"),
+    [
+        ("F (goal &", "column 10"),
+        ("(a", "column 3"),
+        ("a)", "unbalanced"),
+        ("", "empty formula"),
+        ("a ? b", "illegal character '?'"),
+        ("Q a", "unknown operator"),
+        ("!" * 100_000 + "a", "nested too deeply"),
+    ],
+)
+def test_bad_formula_is_one_line_and_exit_2(capsys, formula, fragment):
+    assert main(["ltl2ba", formula]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    lines = captured.err.splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("rcr-sumo ltl2ba: error: ")
+    assert fragment in lines[0]
+    assert "Traceback" not in captured.err
