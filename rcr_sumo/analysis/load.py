@@ -1,0 +1,343 @@
+"""Episode logs (MCAP) to pandas tables: one row per episode, per step, per relaxation.
+
+``load_logs`` never drops a log silently: an unfinished or damaged log is a row with
+``complete`` False (and its ``incomplete_reason``), and every file that could not be used
+at all, every incomplete log, every duplicate and every mix of versions is a line in
+``LogSet.problems`` naming the file. It raises only when nothing at all was readable.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from rcr_sumo.errors import RecordingError
+from rcr_sumo.recording.mcap_log import DISTANCE_LABELS, PARTIAL_SUFFIX
+from rcr_sumo.recording.reader import EpisodeLog, read_episode_log
+
+VIOLATION_LABELS = ("road", "crosswalk", "grass")  # the constrained classes of Table 1
+VERSION_KEYS = ("rcr_sumo_version", "log_format_version", "scenario_schema_version")
+STEP_COLUMNS = (
+    "episode_id",
+    "step",
+    "t_s",
+    "x_m",
+    "y_m",
+    "yaw_rad",
+    "speed_mps",
+    "v_mps",
+    "omega_radps",
+    "label",
+    "nearest_vehicle_m",
+)
+RELAXATION_COLUMNS = (
+    "episode_id",
+    "t_s",
+    "method",
+    "region",
+    "label",
+    "s_d",
+    "s_c",
+    "s_s",
+    "n_candidates",
+    "d_robot_m",
+    "d_min_m",
+)
+CANDIDATE_COLUMNS = (
+    "episode_id",
+    "t_s",
+    "region",
+    "label",
+    "centre_x_m",
+    "centre_y_m",
+    "s_d",
+    "s_c",
+    "s_s",
+    "chosen",
+)
+TASK_COLUMNS = ("episode_id", "t_s", "formula", "reason")
+PLAN_COLUMNS = ("episode_id", "t_s", "regions", "n_regions", "cost_m", "reason")
+_RESULT_COLUMNS = (
+    "success",
+    "reason",
+    "time_s",
+    "path_length_m",
+    "relaxations",
+    "collisions",
+    "near_misses",
+    "min_vehicle_distance_m",
+)
+_MAX_NAMED_FILES = 5
+
+
+@dataclass(frozen=True)
+class LogSet:
+    """The loaded logs. ``episodes`` has one row per log read (complete or not)."""
+
+    episodes: pd.DataFrame
+    steps: pd.DataFrame
+    relaxations: pd.DataFrame
+    candidates: pd.DataFrame  # every candidate of every relaxation decision
+    tasks: pd.DataFrame
+    plans: pd.DataFrame
+    problems: tuple[str, ...]
+
+    @property
+    def complete_episodes(self) -> pd.DataFrame:
+        return self.episodes[self.episodes["complete"]]
+
+
+# --- finding files --------------------------------------------------------------------------
+def _is_log_name(path: Path) -> bool:
+    return path.name.endswith(".mcap") or path.name.endswith(".mcap" + PARTIAL_SUFFIX)
+
+
+def find_logs(paths_or_folders: Iterable[str | Path] | str | Path) -> tuple[list[Path], list[str]]:
+    """Log files named or found (recursively) in folders, and problems met on the way.
+
+    A file named explicitly is read whatever its name; in folders only ``*.mcap`` and
+    ``*.mcap.partial`` are logs.
+    """
+    if isinstance(paths_or_folders, (str, Path)):
+        paths_or_folders = [paths_or_folders]
+    files: list[Path] = []
+    problems: list[str] = []
+    for item in map(Path, paths_or_folders):
+        if item.is_dir():
+            found = sorted(p for p in item.rglob("*") if p.is_file() and _is_log_name(p))
+            if not found:
+                problems.append(f"{item}: no episode logs (*.mcap) in this folder")
+            files.extend(found)
+        elif item.is_file():
+            files.append(item)
+        else:
+            problems.append(f"{item}: no such file or folder")
+    unique = list(dict.fromkeys(p.resolve() for p in files))
+    return unique, problems
+
+
+# --- rows -----------------------------------------------------------------------------------
+def _number(value) -> float:
+    if value is None:
+        return math.nan
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _seed(text: str):
+    try:
+        return int(text)
+    except (TypeError, ValueError):
+        return text
+
+
+def _episode_row(log: EpisodeLog) -> dict:
+    meta = log.episode
+    row = {
+        "episode_id": log.episode_id,
+        "map": meta.get("map", ""),
+        "method": meta.get("method", ""),
+        "seed": _seed(meta.get("seed", "")),
+    }
+    result = log.result or {}
+    row["success"] = bool(result["success"]) if "success" in result else pd.NA
+    row["reason"] = str(result.get("reason", ""))
+    for key in _RESULT_COLUMNS[2:]:
+        row[key] = _number(result.get(key))
+    distance = result.get("distance_m") or {}
+    for label in DISTANCE_LABELS:
+        row[f"{label}_m"] = _number(distance.get(label)) if result else math.nan
+    row["violation_m"] = (
+        sum(row[f"{label}_m"] for label in VIOLATION_LABELS) if result else math.nan
+    )
+    row["n_steps"] = len(log.steps)
+    row["complete"] = log.complete
+    row["incomplete_reason"] = log.incomplete_reason
+    for key in VERSION_KEYS:
+        row[key] = meta.get(key, "")
+    row["file"] = str(log.file)
+    for key, value in result.items():  # result keys a newer runner added: keep them
+        if key not in row and key not in ("distance_m", "t_s") and _is_scalar(value):
+            row[key] = value
+    return row
+
+
+def _is_scalar(value) -> bool:
+    return value is None or isinstance(value, (bool, int, float, str))
+
+
+def _step_frame(log: EpisodeLog) -> pd.DataFrame:
+    frame = pd.DataFrame.from_records(log.steps, columns=STEP_COLUMNS[1:])
+    frame.insert(0, "episode_id", log.episode_id)
+    return frame
+
+
+def _relaxation_rows(log: EpisodeLog) -> tuple[list[dict], list[dict]]:
+    decisions, candidates = [], []
+    for decision in log.relaxations:
+        chosen = next((c for c in decision.get("candidates", []) if c.get("chosen")), {})
+        decisions.append(
+            {
+                "episode_id": log.episode_id,
+                "t_s": decision.get("t_s"),
+                "method": decision.get("method"),
+                "region": decision.get("chosen_region"),
+                "label": chosen.get("label"),
+                "s_d": _number(chosen.get("s_d")),
+                "s_c": _number(chosen.get("s_c")),
+                "s_s": _number(chosen.get("s_s")),
+                "n_candidates": len(decision.get("candidates", [])),
+                "d_robot_m": _number(decision.get("d_robot_m")),
+                "d_min_m": _number(decision.get("d_min_m")),
+            }
+        )
+        for candidate in decision.get("candidates", []):
+            centre = candidate.get("centre_xy_m") or (math.nan, math.nan)
+            candidates.append(
+                {
+                    "episode_id": log.episode_id,
+                    "t_s": decision.get("t_s"),
+                    "region": candidate.get("region"),
+                    "label": candidate.get("label"),
+                    "centre_x_m": _number(centre[0]),
+                    "centre_y_m": _number(centre[1]),
+                    "s_d": _number(candidate.get("s_d")),
+                    "s_c": _number(candidate.get("s_c")),
+                    "s_s": _number(candidate.get("s_s")),
+                    "chosen": bool(candidate.get("chosen")),
+                }
+            )
+    return decisions, candidates
+
+
+def _task_rows(log: EpisodeLog) -> list[dict]:
+    return [
+        {
+            "episode_id": log.episode_id,
+            "t_s": t.get("t_s"),
+            "formula": t.get("formula"),
+            "reason": t.get("reason"),
+        }
+        for t in log.tasks
+    ]
+
+
+def _plan_rows(log: EpisodeLog) -> list[dict]:
+    return [
+        {
+            "episode_id": log.episode_id,
+            "t_s": p.get("t_s"),
+            "regions": " ".join(p.get("regions", [])),
+            "n_regions": len(p.get("regions", [])),
+            "cost_m": _number(p.get("cost_m")),
+            "reason": p.get("reason"),
+        }
+        for p in log.plans
+    ]
+
+
+# --- checks across logs ---------------------------------------------------------------------
+def _version_problems(logs: list[EpisodeLog]) -> list[str]:
+    """One line per version key whose value differs between logs, naming the odd files."""
+    problems = []
+    for key in VERSION_KEYS:
+        groups: dict[str, list[Path]] = defaultdict(list)
+        for log in logs:
+            groups[log.episode.get(key, "") or "(none)"].append(log.file)
+        if len(groups) < 2:
+            continue
+        ordered = sorted(groups.items(), key=lambda item: -len(item[1]))
+        parts = [f"{value} ({len(files)} logs)" for value, files in ordered]
+        odd = [str(f) for _, files in ordered[1:] for f in files]
+        named = ", ".join(odd[:_MAX_NAMED_FILES]) + (" ..." if len(odd) > _MAX_NAMED_FILES else "")
+        problems.append(
+            f"logs mix {key.replace('_', ' ')}s: {', '.join(parts)}; "
+            f"compare with care; the less common: {named}"
+        )
+    return problems
+
+
+def _deduplicate(logs: list[EpisodeLog]) -> tuple[list[EpisodeLog], list[str]]:
+    """Keep one log per episode (map, method, seed, id): the complete one, else the first."""
+    kept: dict[tuple, EpisodeLog] = {}
+    problems = []
+    for log in logs:
+        meta = log.episode
+        key = (meta.get("map"), meta.get("method"), meta.get("seed"), log.episode_id)
+        previous = kept.get(key)
+        if previous is None:
+            kept[key] = log
+            continue
+        keep, drop = (log, previous) if log.complete and not previous.complete else (previous, log)
+        kept[key] = keep
+        problems.append(
+            f"{drop.file}: duplicate of episode {log.episode_id!r} in {keep.file}; "
+            "this file is left out"
+        )
+    return list(kept.values()), problems
+
+
+# --- the entry point ------------------------------------------------------------------------
+def _frame(rows: list[dict], columns: tuple[str, ...]) -> pd.DataFrame:
+    return pd.DataFrame.from_records(rows, columns=columns)
+
+
+def load_logs(paths_or_folders: Iterable[str | Path] | str | Path, *, steps: bool = True) -> LogSet:
+    """Read episode logs (files and/or folders) into a :class:`LogSet`.
+
+    ``steps=False`` leaves the per-step table empty, to save memory on big sets (the
+    files are read either way).
+    """
+    files, problems = find_logs(paths_or_folders)
+    logs = []
+    for path in files:
+        try:
+            log = read_episode_log(path)
+        except RecordingError as error:
+            problems.append(str(error))
+            continue
+        if not log.complete:
+            problems.append(f"{path}: incomplete log: {log.incomplete_reason}")
+        logs.append(log)
+    if not logs:
+        detail = "; ".join(problems) if problems else "no paths given"
+        raise RecordingError(f"no readable episode logs: {detail}")
+    logs, duplicates = _deduplicate(logs)
+    problems.extend(duplicates)
+    problems.extend(_version_problems(logs))
+    return _log_set(logs, problems, with_steps=steps)
+
+
+def _log_set(logs: list[EpisodeLog], problems: list[str], *, with_steps: bool) -> LogSet:
+    decisions, candidates, tasks, plans = [], [], [], []
+    for log in logs:
+        log_decisions, log_candidates = _relaxation_rows(log)
+        decisions += log_decisions
+        candidates += log_candidates
+        tasks += _task_rows(log)
+        plans += _plan_rows(log)
+    step_frames = [_step_frame(log) for log in logs if with_steps and log.steps]
+    steps = (
+        pd.concat(step_frames, ignore_index=True)
+        if step_frames
+        else pd.DataFrame(columns=STEP_COLUMNS)
+    )
+    episodes = pd.DataFrame.from_records([_episode_row(log) for log in logs])
+    episodes["success"] = episodes["success"].astype("boolean")
+    episodes["complete"] = episodes["complete"].astype(bool)
+    return LogSet(
+        episodes=episodes,
+        steps=steps,
+        relaxations=_frame(decisions, RELAXATION_COLUMNS),
+        candidates=_frame(candidates, CANDIDATE_COLUMNS),
+        tasks=_frame(tasks, TASK_COLUMNS),
+        plans=_frame(plans, PLAN_COLUMNS),
+        problems=tuple(problems),
+    )

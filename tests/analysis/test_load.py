@@ -1,0 +1,136 @@
+"""load_logs: good logs become tables; bad ones become problems naming the file."""
+
+from __future__ import annotations
+
+import pytest
+
+from rcr_sumo.analysis.load import load_logs
+from rcr_sumo.errors import RcrError, RecordingError
+from tests.recording import logmaker
+from tests.recording.test_reader import write_foreign_mcap
+
+
+def _good_logs(folder, n=3):
+    for i in range(n):
+        logmaker.write_full_log(
+            folder / f"ep{i}",
+            episode=logmaker.episode_info(f"e{i}", "grid", "reactive" if i % 2 else "zero", i),
+            result=logmaker.result_dict(success=i != 1, road_m=float(i)),
+        )
+
+
+def test_a_folder_of_logs_becomes_tables(tmp_path):
+    _good_logs(tmp_path)
+    logs = load_logs(tmp_path)
+    assert logs.problems == ()
+    episodes = logs.episodes.sort_values("episode_id").reset_index(drop=True)
+    assert list(episodes["episode_id"]) == ["e0", "e1", "e2"]
+    assert list(episodes["method"]) == ["zero", "reactive", "zero"]
+    assert list(episodes["seed"]) == [0, 1, 2]
+    assert list(episodes["success"]) == [True, False, True]
+    assert list(episodes["road_m"]) == [0.0, 1.0, 2.0]
+    assert list(episodes["violation_m"]) == [2.0, 3.0, 4.0]  # road + crosswalk + grass
+    assert episodes["complete"].all() and (episodes["n_steps"] == 20).all()
+    for column in (
+        "map",
+        "reason",
+        "time_s",
+        "path_length_m",
+        "crosswalk_m",
+        "grass_m",
+        "sidewalk_m",
+        "relaxations",
+        "collisions",
+        "near_misses",
+        "min_vehicle_distance_m",
+        "file",
+        "rcr_sumo_version",
+    ):
+        assert column in episodes.columns
+    assert len(logs.steps) == 60
+    assert set(logs.steps.columns) >= {
+        "episode_id",
+        "t_s",
+        "x_m",
+        "y_m",
+        "yaw_rad",
+        "v_mps",
+        "omega_radps",
+        "label",
+    }
+    assert len(logs.relaxations) == 3
+    row = logs.relaxations.iloc[0]
+    assert (row["region"], row["label"], row["n_candidates"]) == ("road_3", "road", 2)
+    assert row["s_s"] == pytest.approx(3.7)
+    assert len(logs.candidates) == 6 and logs.candidates["chosen"].sum() == 3
+    assert len(logs.tasks) == 6 and len(logs.plans) == 6
+
+
+def test_bad_files_are_problems_and_the_good_ones_still_load(tmp_path):
+    _good_logs(tmp_path, 2)
+    (tmp_path / "other.mcap").write_text("not a log at all\n")
+    write_foreign_mcap(tmp_path / "foreign.mcap")
+    (tmp_path / "notes.txt").write_text("ignored: not a log name\n")
+    full = logmaker.write_full_log(
+        tmp_path / "sub" / "cut",
+        episode=logmaker.episode_info("cut"),
+        n_steps=200,
+        chunk_size_bytes=4096,
+    )
+    data = full.read_bytes()
+    full.unlink()
+    (tmp_path / "sub" / "cut.mcap.partial").write_bytes(data[: len(data) // 2])
+    logs = load_logs([tmp_path])
+    text = "\n".join(logs.problems)
+    assert "other.mcap is not an MCAP file" in text
+    assert "foreign.mcap is an MCAP file but not an rcr-sumo episode log" in text
+    assert "cut.mcap.partial: incomplete log" in text
+    assert "notes.txt" not in text
+    episodes = logs.episodes.set_index("episode_id")
+    assert sorted(episodes.index) == ["cut", "e0", "e1"]
+    assert not episodes.loc["cut", "complete"]
+    assert "no episode result" in episodes.loc["cut", "incomplete_reason"]
+    assert episodes.loc["cut", "n_steps"] > 0
+    assert (logs.steps["episode_id"] == "cut").sum() == episodes.loc["cut", "n_steps"]
+
+
+def test_an_empty_folder_is_a_clear_error(tmp_path):
+    with pytest.raises(RecordingError, match="no episode logs"):
+        load_logs(tmp_path)
+    with pytest.raises(RcrError, match="no such file or folder"):
+        load_logs([tmp_path / "nowhere"])
+
+
+def test_nothing_readable_is_an_error_naming_every_file(tmp_path):
+    (tmp_path / "a.mcap").write_bytes(b"garbage")
+    write_foreign_mcap(tmp_path / "b.mcap")
+    with pytest.raises(RecordingError) as caught:
+        load_logs(tmp_path)
+    assert "a.mcap" in str(caught.value) and "b.mcap" in str(caught.value)
+
+
+def test_a_mix_of_versions_is_reported(tmp_path):
+    _good_logs(tmp_path, 2)
+    logmaker.write_full_log(
+        tmp_path / "new", episode=logmaker.episode_info("e9"), scenario={"scenario": {"format": 2}}
+    )
+    logs = load_logs(tmp_path)
+    (problem,) = logs.problems
+    assert "scenario schema versions" in problem and "new.mcap" in problem
+    assert "1 (2 logs)" in problem and "2 (1 logs)" in problem
+    assert len(logs.episodes) == 3  # the analysis still has them all
+
+
+def test_a_duplicate_episode_keeps_the_complete_log(tmp_path):
+    logmaker.write_full_log(tmp_path / "a", with_result=False)
+    logmaker.write_full_log(tmp_path / "b")
+    logs = load_logs(tmp_path)
+    assert len(logs.episodes) == 1 and logs.episodes["complete"].all()
+    assert logs.episodes["file"].iloc[0].endswith("b.mcap")
+    assert any("a.mcap: duplicate of episode" in p for p in logs.problems)
+
+
+def test_steps_can_be_left_out(tmp_path):
+    _good_logs(tmp_path, 1)
+    logs = load_logs(tmp_path / "ep0.mcap", steps=False)
+    assert logs.steps.empty and len(logs.episodes) == 1
