@@ -1,0 +1,873 @@
+"""The agent in live SUMO traffic: the one module of rcr-sumo that imports libsumo.
+
+:class:`SumoWorld` implements :class:`rcr_sumo.sim.interface.World` on top of libsumo. It
+starts SUMO with the net and the traffic, adds the agent as a person, and every step moves
+that person to the pose the bridge integrated from the navigator's command, so SUMO's
+vehicles react to it; it reports the vehicles near the agent and the pedestrian light of the
+crossing ahead.
+
+How the person is moved (measured with SUMO 1.28, see ../shared/notes/sumo.md and
+tests/sim/test_sumo_bridge.py):
+
+- the person lives on a lone pedestrian "home" edge far away from the town, added to a
+  derived copy of the net (:func:`home_net`); its route is that edge and a very long
+  waiting stage, so it never arrives anywhere and never vanishes;
+- each step ``person.moveToXY`` places it with ``keepRoute``
+  - 6 (free, mapped onto any lane) while the agent stands on a road lane: vehicles in that
+    lane see it and stop;
+  - 0 (mapped onto the nearest pedestrian lane) while it stands on a crossing: the person is
+    then on the crossing lane itself and vehicles stop at the stop line; keepRoute 6 would
+    map it onto a vehicle's internal lane up to 0.5 m away;
+  - 3 (free, keep the home route) elsewhere: exact anywhere, seen by no vehicle. That
+    includes a junction's interior off its crossings: keepRoute 6 there maps the person onto
+    curved internal lanes up to 0.5 m away, so vehicles inside a junction do not see it;
+- after leaving a road or crossing, its route is reset to the home edge, otherwise
+  keepRoute 3 snaps it up to 2.8 m towards the ends of the road edge it was mapped onto.
+
+SUMO then has the person where the bridge put it: 0 cm over long walks on grid and
+downtown, at most 11 cm (one step of 90 000, at a bend of a road lane's polyline, keepRoute
+6) in random walks on the four shipped nets; :attr:`SumoWorld.max_placement_error_m` keeps
+count. keepRoute 2 and 6 segfaulted on nets with walking areas in the notes' runs (none of
+those random walks crashed); a segfault kills the process, so episodes run in worker
+processes (:mod:`rcr_sumo.sim.worker`).
+
+libsumo holds one simulation per process: a second ``start`` silently replaces the first.
+:data:`_OPEN_SIMULATION` guards against that; it is the one module-level mutable state, and
+it must be module-level because libsumo's own state is.
+"""
+
+from __future__ import annotations
+
+import gzip
+import hashlib
+import json
+import math
+import os
+import re
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import libsumo
+import numpy as np
+import shapely
+import sumolib
+from shapely import STRtree, contains_xy, prepare
+from shapely.geometry import LineString, Point, Polygon
+from shapely.ops import unary_union
+
+from rcr_sumo.errors import InputError, SimulationError
+from rcr_sumo.maps.semantic_map import SemanticMap
+from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose
+from rcr_sumo.sim.safety import SafetyConfig, SafetyReport, check_safety
+from rcr_sumo.sim.traffic import TrafficFiles
+from rcr_sumo.sumo_tools import binary
+
+HOME_EDGE_ID = "rcr_home"
+HOME_EDGE_LENGTH_M = 100.0
+HOME_DISTANCE_M = 1000.0  # from the town's bounding box: far beyond any sensing range
+AGENT_PERSON_ID = "rcr_agent"
+AGENT_TYPE_ID = "rcr_agent_type"
+WAITING_S = 1.0e7  # the home stage's wait: longer than any episode
+# SUMO measures a context subscription's range to a vehicle's front bumper, the bridge to its
+# centre: subscribing this much further finds every vehicle whose centre is in range
+# (half the longest vehicle SUMO defines by default, a 16.5 m trailer, plus slack)
+SUBSCRIPTION_MARGIN_M = 10.0
+STREETS_FORMAT_VERSION = 1
+
+# person.moveToXY keepRoute codes (bit 0 keep route, bit 1 leave the lanes, bit 2 any lane)
+KEEP_ROUTE_SNAP = 0
+KEEP_ROUTE_FREE_HOME = 3
+KEEP_ROUTE_FREE_ANY_LANE = 6
+
+_VEHICLE_VARIABLES = (
+    libsumo.constants.VAR_POSITION,
+    libsumo.constants.VAR_ANGLE,
+    libsumo.constants.VAR_SPEED,
+    libsumo.constants.VAR_LENGTH,
+    libsumo.constants.VAR_WIDTH,
+)
+
+# The guard of "one simulation per process" (see the module docstring): the world that holds
+# libsumo now, or None.
+_OPEN_SIMULATION: SumoWorld | None = None
+
+
+# --------------------------------------------------------------------------- configuration
+
+
+@dataclass(frozen=True)
+class SumoConfig:
+    """How SUMO runs and how the agent appears in it."""
+
+    step_length_s: float = 0.1
+    seed: int = 0
+    agent_radius_m: float = 0.3
+    # vehicles are gathered by SUMO within this range of the agent (nearby_obstacles may
+    # ask for less, never more)
+    subscription_range_m: float = 60.0
+    # a crossing counts as "ahead" while the agent is on it or it starts within this
+    # distance along the agent's heading
+    signal_lookahead_m: float = 5.0
+    # traffic runs this long before the agent appears, so the town is not empty at t=0
+    warmup_s: float = 0.0
+    pedestrian_model: str = "striping"  # nonInteracting ignores moveToXY; jupedsim crashed
+    collision_action: str = "warn"  # SUMO's own reports are unreliable: see safety.py
+    # SUMO must place the person within this distance of the commanded position
+    placement_tolerance_m: float = 0.05
+    extra_args: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        positive = {
+            "step_length_s": self.step_length_s,
+            "agent_radius_m": self.agent_radius_m,
+            "subscription_range_m": self.subscription_range_m,
+            "placement_tolerance_m": self.placement_tolerance_m,
+        }
+        for name, value in positive.items():
+            if not (math.isfinite(value) and value > 0):
+                raise SimulationError(f"SumoConfig.{name} must be positive, got {value}")
+        if not (math.isfinite(self.signal_lookahead_m) and self.signal_lookahead_m >= 0):
+            raise SimulationError(f"signal_lookahead_m must be >= 0, got {self.signal_lookahead_m}")
+        if not (math.isfinite(self.warmup_s) and self.warmup_s >= 0):
+            raise SimulationError(f"warmup_s must be >= 0, got {self.warmup_s}")
+        if self.pedestrian_model not in ("striping", "nonInteracting", "jupedsim"):
+            raise SimulationError(f"unknown pedestrian model {self.pedestrian_model!r}")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise SimulationError(f"seed must be a non-negative int, got {self.seed!r}")
+
+
+@dataclass(frozen=True)
+class SignalState:
+    """A pedestrian light: ``state`` is ``green``, ``red``, ``yellow`` or ``off``."""
+
+    crossing_id: str
+    state: str
+    seconds_to_switch: float
+
+    @property
+    def green(self) -> bool:
+        return self.state == "green"
+
+
+# --------------------------------------------------------------------------- the home edge
+
+
+@dataclass(frozen=True)
+class HomeNet:
+    """The derived net SUMO runs on: the source net plus the lone home edge."""
+
+    path: Path
+    source_path: Path
+    edge_id: str
+    start_xy_m: tuple[float, float]
+
+
+def home_net(source_net: str | Path, cache_dir: str | Path) -> HomeNet:
+    """The source net with the home edge added, built once into ``cache_dir``.
+
+    The edge is written into the net's XML text (not rebuilt with netconvert, which moved
+    lane shapes by up to 7.6 m on the OSM-derived ``downtown`` net): everything else stays
+    byte for byte what the semantic map was rasterised from. The file is keyed by a digest
+    of the source net and written atomically, so parallel workers may share the cache.
+    """
+    source_net = Path(source_net)
+    if not source_net.is_file():
+        raise InputError(f"net file {source_net} does not exist")
+    raw = source_net.read_bytes()
+    digest = hashlib.sha256(raw).hexdigest()[:16]
+    name = source_net.name.removesuffix(".gz").removesuffix(".xml").removesuffix(".net")
+    cache_dir = Path(cache_dir)
+    target = cache_dir / f"{name}.home-{digest}.net.xml.gz"
+    text = _net_text(raw, source_net)
+    x0, y0 = _home_start(text, source_net)
+    if not target.is_file():
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        _write_atomically(target, _with_home_edge(text, x0, y0, source_net).encode())
+    return HomeNet(target, source_net, HOME_EDGE_ID, (x0, y0))
+
+
+def _net_text(raw: bytes, path: Path) -> str:
+    try:
+        data = gzip.decompress(raw) if raw[:2] == b"\x1f\x8b" else raw
+        return data.decode("utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"cannot read net {path}: {error}") from error
+
+
+def _home_start(text: str, path: Path) -> tuple[float, float]:
+    match = re.search(r'<location[^>]*convBoundary="([^"]+)"', text)
+    if not match:
+        raise InputError(f"{path} is not a SUMO net (no <location convBoundary=...>)")
+    xmin, ymin, _xmax, _ymax = (float(v) for v in match.group(1).split(","))
+    return xmin - HOME_DISTANCE_M, ymin - HOME_DISTANCE_M
+
+
+def _with_home_edge(text: str, x0: float, y0: float, path: Path) -> str:
+    if f'id="{HOME_EDGE_ID}"' in text:
+        raise InputError(f"{path} already has an element with id {HOME_EDGE_ID!r}")
+    x1 = x0 + HOME_EDGE_LENGTH_M
+    edge = (
+        f'    <edge id="{HOME_EDGE_ID}" from="{HOME_EDGE_ID}_a" to="{HOME_EDGE_ID}_b" '
+        f'priority="-1">\n'
+        f'        <lane id="{HOME_EDGE_ID}_0" index="0" allow="pedestrian" speed="1.50" '
+        f'length="{HOME_EDGE_LENGTH_M:.2f}" width="3.00" '
+        f'shape="{x0:.2f},{y0:.2f} {x1:.2f},{y0:.2f}"/>\n'
+        f"    </edge>\n\n"
+    )
+    junctions = "".join(
+        f'    <junction id="{HOME_EDGE_ID}_{end}" type="dead_end" x="{x:.2f}" y="{y0:.2f}" '
+        f'incLanes="{inc}" intLanes="" shape="{x:.2f},{y0 + 1.5:.2f} {x:.2f},{y0 - 1.5:.2f}"/>\n'
+        for end, x, inc in (("a", x0, ""), ("b", x1, f"{HOME_EDGE_ID}_0"))
+    )
+    # edges come before traffic lights and junctions; junctions before connections
+    first_after_edges = re.search(r"^\s*<(tlLogic|junction)\b", text, re.M)
+    if first_after_edges is None:
+        raise InputError(f"{path} has no junctions: not a SUMO net")
+    text = text[: first_after_edges.start()] + "\n" + edge + text[first_after_edges.start() + 1 :]
+    after_junctions = re.search(r"^\s*<(connection|prohibition|roundabout)\b|^</net>", text, re.M)
+    if after_junctions is None:
+        raise InputError(f"{path} is truncated (no </net>)")
+    cut = after_junctions.start()
+    return text[:cut] + junctions + text[cut:]
+
+
+def _write_atomically(target: Path, data: bytes) -> None:
+    handle, temporary = tempfile.mkstemp(dir=target.parent, suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(gzip.compress(data, compresslevel=5, mtime=0))
+        os.chmod(temporary, 0o644)  # mkstemp's 0600 would hide the cache from other users
+        os.replace(temporary, target)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+# --------------------------------------------------------------------------- net geometry
+
+
+@dataclass(frozen=True)
+class StreetGeometry:
+    """Where the agent is visible to vehicles: road lanes and crossings as polygons."""
+
+    road_polygons: tuple[Polygon, ...]
+    crossing_polygons: tuple[Polygon, ...]
+    crossing_ids: tuple[str, ...]  # edge ids, parallel to crossing_polygons
+    crossing_lines: tuple[LineString, ...]
+
+    @staticmethod
+    def from_net(net_path: str | Path) -> StreetGeometry:
+        try:
+            net = sumolib.net.readNet(str(net_path), withInternal=True)
+        except Exception as error:  # sumolib raises anything from a bad XML
+            raise InputError(f"cannot read net {net_path}: {error}") from error
+        roads, crossings, crossing_ids, lines = [], [], [], []
+        for edge in net.getEdges(withInternal=True):
+            function = edge.getFunction()
+            for lane in edge.getLanes():
+                polygon = _lane_polygon(lane)
+                if polygon is None:
+                    continue
+                if function == "crossing":
+                    crossings.append(polygon)
+                    crossing_ids.append(edge.getID())
+                    lines.append(LineString(lane.getShape()))
+                elif function == "" and "pedestrian" not in lane.getPermissions():
+                    # internal lanes are left out: there keepRoute 6 placed the person up
+                    # to 0.5 m off on curved lanes
+                    roads.append(polygon)
+        return StreetGeometry(tuple(roads), tuple(crossings), tuple(crossing_ids), tuple(lines))
+
+
+    @staticmethod
+    def cached(net_path: str | Path, cache_dir: str | Path) -> StreetGeometry:
+        """:meth:`from_net`, kept in ``cache_dir`` as WKB in JSON (reading the net with
+        sumolib takes ~0.8 s on ``downtown``, loading this file a few ms)."""
+        net_path = Path(net_path)
+        digest = hashlib.sha256(net_path.read_bytes()).hexdigest()[:16]
+        name = net_path.name.removesuffix(".gz").removesuffix(".xml").removesuffix(".net")
+        path = Path(cache_dir) / f"{name}.streets-{digest}.json"
+        if path.is_file():
+            try:
+                return StreetGeometry._from_json(json.loads(path.read_text()))
+            except (ValueError, KeyError, shapely.errors.GEOSException):
+                pass  # unreadable: rebuild it
+        geometry = StreetGeometry.from_net(net_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(handle, "w") as stream:
+            json.dump(geometry._to_json(), stream)
+        os.chmod(temporary, 0o644)  # mkstemp's 0600 would hide the cache from other users
+        os.replace(temporary, path)
+        return geometry
+
+    def _to_json(self) -> dict:
+        def wkb(geometries) -> list[str]:
+            return [str(g) for g in shapely.to_wkb(list(geometries), hex=True)]
+
+        return {
+            "version": STREETS_FORMAT_VERSION,
+            "roads": wkb(self.road_polygons),
+            "crossings": wkb(self.crossing_polygons),
+            "crossing_ids": list(self.crossing_ids),
+            "crossing_lines": wkb(self.crossing_lines),
+        }
+
+    @staticmethod
+    def _from_json(data: dict) -> StreetGeometry:
+        if data["version"] != STREETS_FORMAT_VERSION:
+            raise ValueError("old street geometry cache")
+
+        def shapes(key: str) -> tuple:
+            return tuple(shapely.from_wkb(data[key])) if data[key] else ()
+
+        return StreetGeometry(
+            shapes("roads"), shapes("crossings"), tuple(data["crossing_ids"]),
+            shapes("crossing_lines"),
+        )
+
+
+def _lane_polygon(lane) -> Polygon | None:
+    shape = lane.getShape()
+    if len(shape) < 2:
+        return None
+    polygon = LineString(shape).buffer(lane.getWidth() / 2, cap_style="flat")
+    return polygon if polygon.area > 0 else None
+
+
+class _StreetIndex:
+    """Point and ray queries on :class:`StreetGeometry`, cheap enough for every step.
+
+    Most steps the agent is on no road and near no crossing: prepared unions and bounding
+    circles answer those with one vectorised call; shapely trees only name the crossing.
+    """
+
+    def __init__(self, geometry: StreetGeometry):
+        self.geometry = geometry
+        self._roads = unary_union(list(geometry.road_polygons)) if geometry.road_polygons else None
+        self._crossings = STRtree(list(geometry.crossing_polygons))
+        self._crossing_union = (
+            unary_union(list(geometry.crossing_polygons)) if geometry.crossing_polygons else None
+        )
+        for union in (self._roads, self._crossing_union):
+            if union is not None:
+                prepare(union)
+        centres, radii = [], []
+        for polygon in geometry.crossing_polygons:
+            centre = polygon.centroid
+            centres.append((centre.x, centre.y))
+            radii.append(max(centre.distance(Point(p)) for p in polygon.exterior.coords))
+        self._centres = np.array(centres, dtype=float).reshape(-1, 2)
+        self._radii = np.array(radii, dtype=float)
+        self._last_point: tuple[float, float, int | None] | None = None
+
+    def crossing_at(self, x_m: float, y_m: float) -> int | None:
+        # asked twice per step for the same point (placement mode, signal ahead)
+        if self._last_point is not None and self._last_point[:2] == (x_m, y_m):
+            return self._last_point[2]
+        found = None
+        if self._crossing_union is not None and contains_xy(self._crossing_union, x_m, y_m):
+            hits = self._crossings.query(Point(x_m, y_m), predicate="intersects")
+            found = int(min(hits)) if len(hits) else None
+        self._last_point = (x_m, y_m, found)
+        return found
+
+    def on_road(self, x_m: float, y_m: float) -> bool:
+        return self._roads is not None and bool(contains_xy(self._roads, x_m, y_m))
+
+    def crossing_ahead(self, pose: Pose, lookahead_m: float) -> tuple[int, float] | None:
+        """The crossing under the agent (distance 0) or the nearest one its heading meets."""
+        here = self.crossing_at(pose.x_m, pose.y_m)
+        if here is not None:
+            return here, 0.0
+        if lookahead_m <= 0 or not len(self._radii):
+            return None
+        reach = np.hypot(self._centres[:, 0] - pose.x_m, self._centres[:, 1] - pose.y_m)
+        candidates = np.flatnonzero(reach <= self._radii + lookahead_m)
+        if not len(candidates):
+            return None
+        start = Point(pose.x_m, pose.y_m)
+        end = (
+            pose.x_m + lookahead_m * math.cos(pose.yaw_rad),
+            pose.y_m + lookahead_m * math.sin(pose.yaw_rad),
+        )
+        ray = LineString([(pose.x_m, pose.y_m), end])
+        best: tuple[int, float] | None = None
+        for index in candidates:
+            polygon = self.geometry.crossing_polygons[int(index)]
+            if not ray.intersects(polygon):
+                continue
+            distance = start.distance(polygon)
+            if best is None or distance < best[1]:
+                best = (int(index), distance)
+        return best
+
+
+# --------------------------------------------------------------------------- kinematics
+
+
+def unicycle_step(pose: Pose, speed_mps: float, yaw_rate_radps: float, dt_s: float) -> Pose:
+    """One Euler step of the unicycle, the same as the kinematic world's and the DWA's."""
+    x = pose.x_m + speed_mps * math.cos(pose.yaw_rad) * dt_s
+    y = pose.y_m + speed_mps * math.sin(pose.yaw_rad) * dt_s
+    yaw = math.remainder(pose.yaw_rad + yaw_rate_radps * dt_s, math.tau)
+    return Pose(x, y, yaw)
+
+
+def sumo_angle_deg(yaw_rad: float) -> float:
+    """SUMO's angle (degrees clockwise from north) of a yaw (radians ccw from +x)."""
+    return (90.0 - math.degrees(yaw_rad)) % 360.0
+
+
+def yaw_from_sumo_angle(angle_deg: float) -> float:
+    return math.remainder(math.radians(90.0 - angle_deg), math.tau)
+
+
+def vehicle_obstacle(
+    vehicle_id: str, front_xy_m: tuple[float, float], angle_deg: float, speed_mps: float,
+    length_m: float, width_m: float,
+) -> MovingObstacle:
+    """A vehicle as an oriented box: SUMO's position is its front bumper's centre."""
+    yaw = yaw_from_sumo_angle(angle_deg)
+    ux, uy = math.cos(yaw), math.sin(yaw)
+    x = front_xy_m[0] - ux * length_m / 2
+    y = front_xy_m[1] - uy * length_m / 2
+    return MovingObstacle(
+        vehicle_id, x, y, speed_mps * ux, speed_mps * uy,
+        heading_rad=yaw, length_m=length_m, width_m=width_m,
+    )
+
+
+# --------------------------------------------------------------------------- the world
+
+
+def sumo_command(
+    net_path: Path, traffic: TrafficFiles, config: SumoConfig
+) -> list[str]:
+    """The argument list ``libsumo.start`` gets (no shell, no GUI)."""
+    args = [str(binary("sumo"))]
+    if traffic.sumocfg is not None:
+        args += ["-c", str(traffic.sumocfg)]  # given first: the options below override it
+    args += ["-n", str(net_path)]
+    if traffic.route_paths:
+        args += ["-r", ",".join(str(p) for p in traffic.route_paths)]
+    args += [
+        "--step-length", f"{config.step_length_s:g}",
+        "--seed", str(config.seed),
+        "--pedestrian.model", config.pedestrian_model,
+        "--collision.action", config.collision_action,
+        "--no-step-log", "true",
+        "--no-warnings", "true",  # e.g. "entered crossing without registering approach"
+        "--duration-log.disable", "true",
+        *config.extra_args,
+    ]
+    return args
+
+
+class SumoWorld:
+    """An agent among SUMO traffic (implements ``rcr_sumo.sim.interface.World``).
+
+    Use as a context manager::
+
+        with SumoWorld(net_path, traffic, ground_map, start, config, cache_dir) as world:
+            world.apply_command(1.0, 0.0)
+            world.step()
+
+    ``net_path`` is the original net (the one ``ground_map`` was rasterised from); SUMO runs
+    on its derived copy with the home edge (cached in ``cache_dir``).
+    """
+
+    def __init__(
+        self,
+        net_path: str | Path,
+        traffic: TrafficFiles,
+        ground_map: SemanticMap,
+        start: Pose,
+        config: SumoConfig = SumoConfig(),
+        cache_dir: str | Path | None = None,
+        geometry: StreetGeometry | None = None,
+    ):
+        self._net_path = Path(net_path)
+        self._traffic = traffic
+        self._ground_map = ground_map
+        self._start = start
+        self.config = config
+        self._cache_dir = Path(cache_dir) if cache_dir is not None else self._net_path.parent
+        self._geometry = geometry
+        self._index: _StreetIndex | None = None
+        self._open = False
+        self._pose = start
+        self._command = (0.0, 0.0)
+        self._speed_mps = 0.0
+        self._yaw_rate_radps = 0.0
+        self._start_time_s = 0.0
+        self._sumo_time_s = 0.0  # after the last step; read once per step
+        self._keep_route = KEEP_ROUTE_FREE_HOME
+        self._signal_links: dict[str, list[tuple[str, int]]] = {}
+        self.max_placement_error_m = 0.0
+        self.placement_misses = 0  # steps where SUMO's position left the tolerance
+        self.keep_route_counts: dict[int, int] = {}
+        # where step() spends its time [s]: SUMO's own step, placing the person (mode choice
+        # + moveToXY), the rest (integration, placement check); for benchmarks
+        self.step_timings_s = {"sumo_step": 0.0, "place": 0.0, "other": 0.0}
+
+    # -- lifetime ------------------------------------------------------------------------
+
+    def __enter__(self) -> SumoWorld:
+        self.start()
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def start(self) -> None:
+        global _OPEN_SIMULATION
+        if _OPEN_SIMULATION is not None:
+            raise SimulationError(
+                "a SUMO simulation is already open in this process (libsumo holds one per "
+                "process): close it first, or run each episode in a worker process"
+            )
+        net = home_net(self._net_path, self._cache_dir)
+        geometry = self._geometry or StreetGeometry.cached(self._net_path, self._cache_dir)
+        self._index = _StreetIndex(geometry)
+        command = sumo_command(net.path, self._traffic, self.config)
+        try:
+            libsumo.start(command)
+        except libsumo.TraCIException as error:
+            raise SimulationError(f"SUMO did not start: {error}") from error
+        _OPEN_SIMULATION = self
+        self._open = True
+        try:
+            self._add_agent(net)
+            self._signal_links = self._read_signal_links()
+        except libsumo.TraCIException as error:
+            self.close()
+            raise SimulationError(f"SUMO could not add the agent: {error}") from error
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        global _OPEN_SIMULATION
+        if not self._open:
+            return
+        self._open = False
+        if _OPEN_SIMULATION is self:
+            _OPEN_SIMULATION = None
+        try:
+            libsumo.close()
+        except libsumo.TraCIException:
+            pass  # already closed by SUMO (e.g. it reached its end time)
+
+    def _add_agent(self, net: HomeNet) -> None:
+        for _ in range(self._steps(self.config.warmup_s)):
+            libsumo.simulationStep()
+        libsumo.vehicletype.copy("DEFAULT_PEDTYPE", AGENT_TYPE_ID)
+        diameter_m = 2 * self.config.agent_radius_m
+        libsumo.vehicletype.setLength(AGENT_TYPE_ID, diameter_m)
+        libsumo.vehicletype.setWidth(AGENT_TYPE_ID, diameter_m)
+        libsumo.vehicletype.setMinGap(AGENT_TYPE_ID, 0.0)
+        libsumo.person.add(AGENT_PERSON_ID, net.edge_id, 0.0, typeID=AGENT_TYPE_ID)
+        libsumo.person.appendWaitingStage(AGENT_PERSON_ID, WAITING_S)
+        libsumo.simulationStep()  # the person departs; only then may it be moved
+        self._place(self._start)
+        libsumo.person.subscribeContext(
+            AGENT_PERSON_ID,
+            libsumo.constants.CMD_GET_VEHICLE_VARIABLE,
+            self.config.subscription_range_m + SUBSCRIPTION_MARGIN_M,
+            list(_VEHICLE_VARIABLES),
+        )
+        self._simulation_step()
+        self._start_time_s = self._sumo_time_s
+
+    def _steps(self, duration_s: float) -> int:
+        return int(round(duration_s / self.config.step_length_s))
+
+    def _require_open(self) -> None:
+        if not self._open:
+            raise SimulationError("the SUMO world is not started (use it as a context manager)")
+
+    # -- World ---------------------------------------------------------------------------
+
+    @property
+    def ground_map(self) -> SemanticMap:
+        return self._ground_map
+
+    @property
+    def time_s(self) -> float:
+        """Seconds since the agent appeared (SUMO's clock minus the warm-up)."""
+        return self._sumo_time_s - self._start_time_s
+
+    @property
+    def sumo_time_s(self) -> float:
+        """SUMO's own clock (traffic lights and route files count from its 0)."""
+        return self._sumo_time_s
+
+    @property
+    def dt_s(self) -> float:
+        return self.config.step_length_s
+
+    def agent_pose(self) -> Pose:
+        return self._pose
+
+    def agent_speed_mps(self) -> float:
+        return self._speed_mps
+
+    def agent_yaw_rate_radps(self) -> float:
+        return self._yaw_rate_radps
+
+    def apply_command(self, speed_mps: float, yaw_rate_radps: float) -> None:
+        if not (math.isfinite(speed_mps) and math.isfinite(yaw_rate_radps)):
+            raise SimulationError(f"command ({speed_mps}, {yaw_rate_radps}) is not finite")
+        self._command = (float(speed_mps), float(yaw_rate_radps))
+
+    def step(self) -> None:
+        """Integrate the command, move the person there, advance SUMO by one step."""
+        self._require_open()
+        began = time.perf_counter()
+        speed, yaw_rate = self._command
+        pose = unicycle_step(self._pose, speed, yaw_rate, self.config.step_length_s)
+        placing = time.perf_counter()
+        self._place(pose)
+        stepping = time.perf_counter()
+        self._simulation_step()
+        stepped = time.perf_counter()
+        self._pose = pose
+        self._speed_mps, self._yaw_rate_radps = speed, yaw_rate
+        self._check_placement()
+        timings = self.step_timings_s
+        timings["sumo_step"] += stepped - stepping
+        timings["place"] += stepping - placing
+        timings["other"] += placing - began + time.perf_counter() - stepped
+
+    def nearby_obstacles(self, range_m: float) -> list[MovingObstacle]:
+        """Vehicles whose footprint centre is within ``range_m`` of the agent."""
+        self._require_open()
+        if range_m > self.config.subscription_range_m:
+            raise SimulationError(
+                f"range_m {range_m} exceeds SumoConfig.subscription_range_m "
+                f"{self.config.subscription_range_m}"
+            )
+        return self._within(self._subscribed_obstacles(), range_m)
+
+    def pedestrian_signal_ahead(self) -> PedestrianSignal | None:
+        """The light of the crossing the agent is on or heads into (None if unsignalled)."""
+        self._require_open()
+        assert self._index is not None
+        found = self._index.crossing_ahead(self._pose, self.config.signal_lookahead_m)
+        if found is None:
+            return None
+        crossing_id = self._index.geometry.crossing_ids[found[0]]
+        signal = self.pedestrian_signal(crossing_id)
+        if signal is None:
+            return None
+        return PedestrianSignal(crossing_id, signal.green, found[1])
+
+    # -- SUMO-specific reads -------------------------------------------------------------
+
+    def pedestrian_signal(self, crossing_id: str) -> SignalState | None:
+        """State of a crossing's pedestrian light and seconds to its next switch.
+
+        None for a crossing no traffic light controls. A crossing has one link from each
+        walking area; SUMO gives them the same state, the first is reported. A light due
+        to switch at time t still shows its old state after the step to t, with 0 s to
+        the switch; the new state shows from the next step.
+        """
+        self._require_open()
+        links = self._signal_links.get(crossing_id)
+        if not links:
+            return None
+        tls_id, link_index = links[0]
+        state = libsumo.trafficlight.getRedYellowGreenState(tls_id)[link_index]
+        to_switch = libsumo.trafficlight.getNextSwitch(tls_id) - self._sumo_time_s
+        return SignalState(crossing_id, _signal_name(state), max(0.0, to_switch))
+
+    def signalled_crossings(self) -> tuple[str, ...]:
+        return tuple(sorted(self._signal_links))
+
+    def crossing_ahead(self) -> tuple[str, float] | None:
+        """(crossing edge id, distance [m]) of the crossing under or ahead of the agent."""
+        assert self._index is not None
+        found = self._index.crossing_ahead(self._pose, self.config.signal_lookahead_m)
+        return None if found is None else (self._index.geometry.crossing_ids[found[0]], found[1])
+
+    def sumo_agent_position(self) -> tuple[float, float]:
+        """Where SUMO has the person now (checked against the integrated pose)."""
+        self._require_open()
+        x, y = libsumo.person.getPosition(AGENT_PERSON_ID)
+        return float(x), float(y)
+
+    def sumo_agent_lane(self) -> str:
+        """The lane SUMO has mapped the person onto (the home lane off the road)."""
+        self._require_open()
+        return libsumo.person.getLaneID(AGENT_PERSON_ID)
+
+    def all_vehicles(self) -> list[MovingObstacle]:
+        """Every vehicle in the simulation, read one by one (slow: for checks only)."""
+        self._require_open()
+        vehicle = libsumo.vehicle
+        return [
+            vehicle_obstacle(
+                vid, vehicle.getPosition(vid), vehicle.getAngle(vid), vehicle.getSpeed(vid),
+                vehicle.getLength(vid), vehicle.getWidth(vid),
+            )
+            for vid in vehicle.getIDList()
+        ]
+
+    def safety_report(self, near_miss_margin_m: float = 1.0) -> SafetyReport:
+        """The agent's disc (``agent_radius_m``) against every vehicle in subscription range.
+
+        SUMO's own person collisions are unreliable; this is the check to record each step.
+        """
+        config = SafetyConfig(self.config.agent_radius_m, near_miss_margin_m)
+        obstacles = self.nearby_obstacles(self.config.subscription_range_m)
+        return check_safety(self._pose.x_m, self._pose.y_m, obstacles, config)
+
+    def vehicle_count(self) -> int:
+        self._require_open()
+        return libsumo.vehicle.getIDCount()
+
+    # -- internals -----------------------------------------------------------------------
+
+    def _keep_route_for(self, pose: Pose) -> int:
+        assert self._index is not None
+        if self._index.crossing_at(pose.x_m, pose.y_m) is not None:
+            return KEEP_ROUTE_SNAP
+        if self._index.on_road(pose.x_m, pose.y_m):
+            return KEEP_ROUTE_FREE_ANY_LANE
+        return KEEP_ROUTE_FREE_HOME
+
+    def _place(self, pose: Pose) -> None:
+        keep_route = self._keep_route_for(pose)
+        try:
+            if keep_route == KEEP_ROUTE_FREE_HOME and self._keep_route != KEEP_ROUTE_FREE_HOME:
+                self._return_home()
+            libsumo.person.moveToXY(
+                AGENT_PERSON_ID, "", pose.x_m, pose.y_m, sumo_angle_deg(pose.yaw_rad),
+                keep_route,
+            )
+        except libsumo.TraCIException as error:
+            raise SimulationError(
+                f"SUMO could not place the agent at ({pose.x_m:.2f}, {pose.y_m:.2f}) with "
+                f"keepRoute {keep_route}: {error}"
+            ) from error
+        self._keep_route = keep_route
+        self.keep_route_counts[keep_route] = self.keep_route_counts.get(keep_route, 0) + 1
+
+    def _return_home(self) -> None:
+        """Make the home edge the route again (keepRoute 0/6 replaced it by a town lane)."""
+        person = libsumo.person
+        person.appendWalkingStage(AGENT_PERSON_ID, [HOME_EDGE_ID], HOME_EDGE_LENGTH_M / 2)
+        person.appendWaitingStage(AGENT_PERSON_ID, WAITING_S)
+        person.removeStage(AGENT_PERSON_ID, 0)
+
+    def _simulation_step(self) -> None:
+        try:
+            libsumo.simulationStep()
+        except libsumo.TraCIException as error:
+            raise SimulationError(f"SUMO step failed at t={self.time_s:.1f} s: {error}") from error
+        self._sumo_time_s = libsumo.simulation.getTime()
+
+    def _check_placement(self) -> None:
+        try:
+            x, y = libsumo.person.getPosition(AGENT_PERSON_ID)
+        except libsumo.TraCIException as error:
+            raise SimulationError(f"the agent vanished from SUMO: {error}") from error
+        error_m = math.hypot(x - self._pose.x_m, y - self._pose.y_m)
+        self.max_placement_error_m = max(self.max_placement_error_m, error_m)
+        if error_m > self.config.placement_tolerance_m:
+            self.placement_misses += 1
+
+    def _subscribed_obstacles(self) -> list[MovingObstacle]:
+        results = libsumo.person.getContextSubscriptionResults(AGENT_PERSON_ID)
+        position, angle, speed, length, width = _VEHICLE_VARIABLES
+        return [
+            vehicle_obstacle(vid, v[position], v[angle], v[speed], v[length], v[width])
+            for vid, v in sorted(results.items())
+        ]
+
+    def _within(self, obstacles: Sequence[MovingObstacle], range_m: float) -> list[MovingObstacle]:
+        # a plain loop: a handful of vehicles is cheaper than numpy's call overhead
+        x, y = self._pose.x_m, self._pose.y_m
+        return [o for o in obstacles if math.hypot(o.x_m - x, o.y_m - y) <= range_m]
+
+    def _read_signal_links(self) -> dict[str, list[tuple[str, int]]]:
+        """crossing edge id -> [(traffic light id, link index)] of its pedestrian signals."""
+        assert self._index is not None
+        crossings = set(self._index.geometry.crossing_ids)
+        links: dict[str, list[tuple[str, int]]] = {}
+        for tls_id in libsumo.trafficlight.getIDList():
+            for index, link_group in enumerate(libsumo.trafficlight.getControlledLinks(tls_id)):
+                for in_lane, out_lane, _via in link_group:
+                    for lane in (in_lane, out_lane):
+                        crossing = lane.rsplit("_", 1)[0]  # lane ":J_c0_0" of edge ":J_c0"
+                        if crossing in crossings and (tls_id, index) not in links.get(crossing, []):
+                            links.setdefault(crossing, []).append((tls_id, index))
+        return links
+
+
+def _signal_name(state: str) -> str:
+    if state in "Gg":
+        return "green"
+    if state in "yY":
+        return "yellow"
+    if state in "oO":
+        return "off"
+    return "red"  # r, s (stop), u (red-yellow)
+
+
+# --------------------------------------------------------------------------- baseline
+
+
+@dataclass(frozen=True)
+class TrafficOnlyRun:
+    """SUMO stepping the same traffic without the agent: the bridge's reference cost."""
+
+    steps: int
+    wall_s: float  # the stepping loop only
+    cpu_s: float  # the same loop's CPU time (less disturbed by other processes)
+    start_s: float  # libsumo.start + warm-up
+    mean_vehicles: float
+    max_vehicles: int
+
+
+def run_traffic_only(
+    net_path: str | Path,
+    traffic: TrafficFiles,
+    duration_s: float,
+    config: SumoConfig = SumoConfig(),
+    cache_dir: str | Path | None = None,
+) -> TrafficOnlyRun:
+    """Step ``traffic`` on the derived net for ``duration_s`` after the warm-up, no agent.
+
+    Same net, options and warm-up as :class:`SumoWorld`, so the difference in wall time is
+    what moving and reading the agent costs. One simulation per process applies here too.
+    """
+    if _OPEN_SIMULATION is not None:
+        raise SimulationError("a SUMO simulation is already open in this process")
+    net_path = Path(net_path)
+    net = home_net(net_path, cache_dir if cache_dir is not None else net_path.parent)
+    started = time.perf_counter()
+    libsumo.start(sumo_command(net.path, traffic, config))
+    try:
+        warmup_steps = int(round(config.warmup_s / config.step_length_s))
+        for _ in range(warmup_steps + 2):  # the bridge's two steps to add the agent
+            libsumo.simulationStep()
+        start_s = time.perf_counter() - started
+        steps = int(round(duration_s / config.step_length_s))
+        counts = []
+        started, started_cpu = time.perf_counter(), time.process_time()
+        for step in range(steps):
+            libsumo.simulationStep()
+            if step % 10 == 0:
+                counts.append(libsumo.vehicle.getIDCount())
+        wall_s = time.perf_counter() - started
+        cpu_s = time.process_time() - started_cpu
+    finally:
+        libsumo.close()
+    return TrafficOnlyRun(
+        steps, wall_s, cpu_s, start_s, float(np.mean(counts)), int(max(counts))
+    )

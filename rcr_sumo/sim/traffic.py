@@ -1,0 +1,144 @@
+"""Background traffic for a SUMO episode: random trips by seed, or the user's own files.
+
+:func:`random_traffic` runs SUMO's ``tools/randomTrips.py`` (``--validate`` routes every trip
+with duarouter and drops the unroutable ones). The same net, seed, period and end time give
+the same vehicles, departures and routes (only the generator's timestamp comment differs),
+so a scenario's traffic is reproducible from its seed alone.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from rcr_sumo.errors import InputError, SimulationError
+from rcr_sumo.sumo_tools import run_program, tool_script
+
+
+@dataclass(frozen=True)
+class TrafficConfig:
+    """randomTrips' knobs: one vehicle every ``period_s`` from ``begin_s`` to ``end_s``."""
+
+    seed: int = 0
+    period_s: float = 1.0
+    begin_s: float = 0.0
+    end_s: float = 3600.0
+    vehicle_class: str = "passenger"
+    # prefer trips starting/ending at the net's fringe (randomTrips --fringe-factor)
+    fringe_factor: float = 1.0
+    # trips shorter than this are dropped (randomTrips --min-distance)
+    min_distance_m: float = 0.0
+    extra_args: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise InputError(f"traffic seed must be a non-negative int, got {self.seed!r}")
+        if not (math.isfinite(self.period_s) and self.period_s > 0):
+            raise InputError(f"traffic period_s must be positive, got {self.period_s}")
+        if not (math.isfinite(self.begin_s) and math.isfinite(self.end_s)):
+            raise InputError("traffic begin_s and end_s must be finite")
+        if not 0 <= self.begin_s < self.end_s:
+            raise InputError(
+                f"traffic needs 0 <= begin_s < end_s, got {self.begin_s}, {self.end_s}"
+            )
+        if not (math.isfinite(self.fringe_factor) and self.fringe_factor >= 1):
+            raise InputError(f"fringe_factor must be >= 1, got {self.fringe_factor}")
+        if not (math.isfinite(self.min_distance_m) and self.min_distance_m >= 0):
+            raise InputError(f"min_distance_m must be >= 0, got {self.min_distance_m}")
+        if not re.fullmatch(r"[a-z][a-z0-9_]*", self.vehicle_class):
+            raise InputError(f"bad vehicle class {self.vehicle_class!r}")
+
+    def file_stem(self) -> str:
+        """A name that differs whenever the generated traffic would."""
+        key = repr(
+            (self.seed, self.period_s, self.begin_s, self.end_s, self.vehicle_class,
+             self.fringe_factor, self.min_distance_m, self.extra_args)
+        )
+        digest = hashlib.sha256(key.encode()).hexdigest()[:8]
+        return f"traffic-s{self.seed}-p{self.period_s:g}-{digest}"
+
+
+@dataclass(frozen=True)
+class TrafficFiles:
+    """What SUMO loads for traffic: route files and/or a ``.sumocfg`` (its net is replaced)."""
+
+    route_paths: tuple[Path, ...] = ()
+    sumocfg: Path | None = None
+
+    def __post_init__(self) -> None:
+        for path in (*self.route_paths, *([self.sumocfg] if self.sumocfg else [])):
+            if not Path(path).is_file():
+                raise InputError(f"traffic file {path} does not exist")
+
+
+def random_traffic(
+    net_path: str | Path, out_dir: str | Path, config: TrafficConfig
+) -> TrafficFiles:
+    """Generate (or reuse) the random traffic of ``config`` for ``net_path`` in ``out_dir``.
+
+    The file name holds the config's digest and the net's, so a file in ``out_dir`` is
+    reused only for the same net and settings.
+    """
+    net_path = Path(net_path).resolve()  # randomTrips runs in out_dir
+    if not net_path.is_file():
+        raise InputError(f"net file {net_path} does not exist")
+    out_dir = Path(out_dir).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    net_digest = hashlib.sha256(net_path.read_bytes()).hexdigest()[:8]
+    stem = f"{config.file_stem()}-net{net_digest}"
+    routes = out_dir / f"{stem}.rou.xml"
+    if not routes.is_file():
+        _run_random_trips(net_path, out_dir, stem, config)
+    return TrafficFiles(route_paths=(routes,))
+
+
+def _run_random_trips(net_path: Path, out_dir: Path, stem: str, config: TrafficConfig) -> None:
+    # write under a process-unique name, then rename: parallel workers may share out_dir
+    partial = f"{stem}.{os.getpid()}"
+    trips = out_dir / f"{partial}.trips.xml"
+    routes = out_dir / f"{partial}.rou.xml"
+    args = [
+        tool_script("randomTrips.py"),
+        "-n", net_path,
+        "-o", trips,
+        "-r", routes,
+        "-b", f"{config.begin_s:g}",
+        "-e", f"{config.end_s:g}",
+        "-p", f"{config.period_s:g}",
+        "--seed", str(config.seed),
+        "--vehicle-class", config.vehicle_class,
+        "--fringe-factor", f"{config.fringe_factor:g}",
+        "--min-distance", f"{config.min_distance_m:g}",
+        "--validate",
+        *config.extra_args,
+    ]
+    try:
+        run_program(args, error_type=SimulationError, what="generating random traffic", cwd=out_dir)
+        if not routes.is_file():
+            raise SimulationError(f"randomTrips wrote no routes for {net_path}")
+        os.replace(routes, out_dir / f"{stem}.rou.xml")
+    finally:
+        for leftover in out_dir.glob(f"{partial}*"):
+            leftover.unlink(missing_ok=True)
+
+
+def user_traffic(path: str | Path) -> TrafficFiles:
+    """The user's own traffic: a route file (``.rou.xml``, ``.xml``) or a ``.sumocfg``."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"traffic file {path} does not exist")
+    if path.suffix == ".sumocfg":
+        return TrafficFiles(sumocfg=path)
+    if path.name.endswith((".xml", ".xml.gz")):
+        return TrafficFiles(route_paths=(path,))
+    raise InputError(f"{path}: give a SUMO route file (.rou.xml) or a .sumocfg")
+
+
+def vehicle_count(routes_path: str | Path) -> int:
+    """How many vehicles a route file defines (``<vehicle`` and ``<trip`` elements)."""
+    text = Path(routes_path).read_text()
+    return len(re.findall(r"<(?:vehicle|trip)\s", text))

@@ -1,0 +1,134 @@
+"""Run one function in its own process, so a crash becomes a result instead of a lost batch.
+
+libsumo runs SUMO inside the Python process: a segfault in ``simulationStep`` kills it, and
+libsumo holds one simulation per process. :func:`run_in_worker` runs an episode function in
+a fresh process (``spawn`` by default: nothing of the parent's libsumo state is inherited,
+which ``fork`` after importing libsumo would risk) and always returns a
+:class:`WorkerResult`: the function's value, or the reason it failed (its exception, the
+signal or exit code that ended the process, or the timeout after which it was killed).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import resource
+import signal
+import sys
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from rcr_sumo.errors import SimulationError
+
+START_METHODS = ("spawn", "forkserver")
+_GRACE_S = 5.0  # for a worker that has sent its result to exit
+
+
+@dataclass(frozen=True)
+class WorkerResult:
+    """What became of one worker: ``ok`` with ``value``, or ``failure`` saying why not."""
+
+    ok: bool
+    value: Any = None
+    failure: str | None = None
+    exit_code: int | None = None  # negative: killed by that signal
+    wall_s: float = 0.0
+    peak_rss_mib: float | None = None  # the worker's ru_maxrss, when it reported it
+
+
+def run_in_worker(
+    function: Callable[..., Any],
+    *args: Any,
+    timeout_s: float = 3600.0,
+    start_method: str = "spawn",
+    **kwargs: Any,
+) -> WorkerResult:
+    """Call ``function(*args, **kwargs)`` in a new process and wait at most ``timeout_s``.
+
+    ``function``, its arguments and its value must be picklable (a module-level function).
+    Never raises for what happens inside the worker; the process is gone on return.
+    """
+    if start_method not in START_METHODS:
+        raise SimulationError(f"start_method must be one of {START_METHODS}, got {start_method!r}")
+    if not (timeout_s > 0 and math.isfinite(timeout_s)):
+        raise SimulationError(f"timeout_s must be positive, got {timeout_s}")
+    context = multiprocessing.get_context(start_method)
+    receiver, sender = context.Pipe(duplex=False)
+    process = context.Process(
+        target=_worker_main, args=(sender, function, args, kwargs), daemon=True
+    )
+    started = time.perf_counter()
+    process.start()
+    sender.close()  # only the child writes: EOF on our end means the child is gone
+    try:
+        message = _receive(receiver, timeout_s)
+    finally:
+        receiver.close()
+    wall_s = time.perf_counter() - started
+    if message is None:
+        _stop(process)
+        return WorkerResult(False, failure=f"timeout: no result after {timeout_s:g} s "
+                            "(worker killed)", exit_code=process.exitcode, wall_s=wall_s)
+    process.join(_GRACE_S)
+    if process.is_alive():
+        _stop(process)
+    if message == "eof":
+        code = process.exitcode
+        return WorkerResult(False, failure=f"worker died: {_describe_exit(code)}",
+                            exit_code=code, wall_s=wall_s)
+    status, payload, peak_rss_mib = message
+    if status == "ok":
+        return WorkerResult(True, value=payload, exit_code=process.exitcode, wall_s=wall_s,
+                            peak_rss_mib=peak_rss_mib)
+    return WorkerResult(False, failure=payload, exit_code=process.exitcode, wall_s=wall_s,
+                        peak_rss_mib=peak_rss_mib)
+
+
+def _receive(receiver, timeout_s: float):
+    """The worker's message, "eof" if it died first, None on timeout."""
+    try:
+        if not receiver.poll(timeout_s):
+            return None
+        return receiver.recv()
+    except (EOFError, OSError):
+        return "eof"
+
+
+def _stop(process) -> None:
+    process.kill()
+    process.join(_GRACE_S)
+
+
+def _describe_exit(code: int | None) -> str:
+    if code is None:
+        return "still running"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code} before sending a result"
+
+
+def _peak_rss_mib() -> float:
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    # Linux reports KiB, macOS bytes
+    return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
+
+
+def _worker_main(sender, function, args, kwargs) -> None:
+    try:
+        value = function(*args, **kwargs)
+        message = ("ok", value, _peak_rss_mib())
+    except BaseException as error:  # report everything: the parent decides what it means
+        text = "".join(traceback.format_exception_only(type(error), error)).strip()
+        message = ("error", f"{text}\n{traceback.format_exc()}", _peak_rss_mib())
+    try:
+        sender.send(message)
+    except Exception as error:  # e.g. an unpicklable value
+        sender.send(("error", f"result could not be sent: {error!r}", _peak_rss_mib()))
+    finally:
+        sender.close()

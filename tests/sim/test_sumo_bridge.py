@@ -1,0 +1,442 @@
+"""The SUMO bridge against SUMO itself: placement, vehicles' reactions, reports, signals.
+
+Runs on the shipped ``grid`` net (4x4 junctions 100 m apart at x, y in {0, 100, 200, 300};
+each edge has a 2 m sidewalk lane ``_0`` and a 3.2 m road lane ``_1``; the northbound edge
+``B0B1`` drives at x in [100, 103.2]; crossing ``:B1_c2`` spans y in [92.8, 96.8] south of
+junction B1). The signal test builds a small grid with traffic lights with netgenerate.
+"""
+
+from __future__ import annotations
+
+import gzip
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sumolib
+
+from rcr_sumo.errors import SimulationError
+from rcr_sumo.maps.semantic_map import SemanticMap
+from rcr_sumo.sim.interface import Pose, World
+from rcr_sumo.sim.safety import check_safety
+from rcr_sumo.sim.sumo_bridge import (
+    HOME_EDGE_ID,
+    KEEP_ROUTE_FREE_ANY_LANE,
+    KEEP_ROUTE_FREE_HOME,
+    KEEP_ROUTE_SNAP,
+    StreetGeometry,
+    SumoConfig,
+    SumoWorld,
+    home_net,
+    sumo_angle_deg,
+    unicycle_step,
+    vehicle_obstacle,
+    yaw_from_sumo_angle,
+)
+from rcr_sumo.sim.traffic import TrafficConfig, TrafficFiles, random_traffic, user_traffic
+from rcr_sumo.sim.worker import run_in_worker
+from rcr_sumo.sumo_tools import run_program
+from tests.conftest import NETS_DIR
+
+pytestmark = pytest.mark.sumo
+
+GRID_NET = NETS_DIR / "grid" / "grid.net.xml.gz"
+DT_S = 0.1
+WALK_SPEED_MPS = 1.2
+
+
+def _blank_map() -> SemanticMap:
+    # the bridge only hands its ground map to the agent's sensor; these tests never read it
+    return SemanticMap(np.zeros((2, 2), np.uint8), 1.0, (0.0, 0.0))
+
+
+@pytest.fixture(scope="module")
+def cache_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("sumo-cache")
+
+
+@pytest.fixture(scope="module")
+def grid_traffic(cache_dir) -> TrafficFiles:
+    return random_traffic(GRID_NET, cache_dir, TrafficConfig(seed=3, period_s=1.0, end_s=400))
+
+
+def _world(traffic, start, cache_dir, net=GRID_NET, **config) -> SumoWorld:
+    return SumoWorld(net, traffic, _blank_map(), start, SumoConfig(**config), cache_dir=cache_dir)
+
+
+def _commands_through(start: Pose, waypoints) -> list[tuple[float, float]]:
+    """(speed, yaw rate) per step: turn on the spot towards each waypoint, then walk to it."""
+    commands, pose = [], start
+    for x, y in waypoints:
+        heading = math.atan2(y - pose.y_m, x - pose.x_m)
+        commands.append((0.0, math.remainder(heading - pose.yaw_rad, math.tau) / DT_S))
+        pose = unicycle_step(pose, *commands[-1], DT_S)
+        full, rest = divmod(math.hypot(x - pose.x_m, y - pose.y_m), WALK_SPEED_MPS * DT_S)
+        commands += [(WALK_SPEED_MPS, 0.0)] * int(full) + [(rest / DT_S, 0.0)]
+        for command in commands[-int(full) - 1 :]:
+            pose = unicycle_step(pose, *command, DT_S)
+    return commands
+
+
+# grass -> sidewalk -> road A0A1/A1A0 -> sidewalk -> grass; along the crossing :A1_c2; up
+# the middle of the road through junction A2 (road lanes, crossings, junction interior)
+WALK_START = Pose(-20.0, 50.0, 0.0)
+WALK_WAYPOINTS = [(20.0, 50.0), (20.0, 94.8), (-20.0, 94.8), (-20.0, 150.0), (1.6, 150.0),
+                  (1.6, 250.0), (-20.0, 250.0)]
+
+
+def test_world_protocol_and_conversions():
+    assert isinstance(SumoWorld(GRID_NET, TrafficFiles(), _blank_map(), WALK_START), World)
+    for yaw in (0.0, 0.5, math.pi / 2, -2.0, math.pi):
+        back = yaw_from_sumo_angle(sumo_angle_deg(yaw))
+        assert math.isclose(math.cos(back), math.cos(yaw), abs_tol=1e-12)
+        assert math.isclose(math.sin(back), math.sin(yaw), abs_tol=1e-12)
+    assert sumo_angle_deg(0.0) == 90.0  # east
+    assert sumo_angle_deg(math.pi / 2) == 0.0  # north
+    # a car heading east with its front bumper at (10, 0): its centre is half a length back
+    car = vehicle_obstacle("c", (10.0, 0.0), 90.0, 5.0, 4.0, 1.8)
+    assert (car.x_m, car.y_m) == pytest.approx((8.0, 0.0))
+    assert (car.vx_mps, car.vy_mps, car.heading_rad) == pytest.approx((5.0, 0.0, 0.0))
+    north = vehicle_obstacle("n", (0.0, 10.0), 0.0, 2.0, 5.0, 2.0)
+    assert (north.x_m, north.y_m, north.vy_mps) == pytest.approx((0.0, 7.5, 2.0))
+    with pytest.raises(SimulationError):
+        SumoConfig(step_length_s=0.0)
+    with pytest.raises(SimulationError):
+        SumoConfig(pedestrian_model="nonsense")
+
+
+def test_home_net_changes_nothing_but_the_home_edge(cache_dir):
+    derived = home_net(GRID_NET, cache_dir)
+    assert home_net(GRID_NET, cache_dir).path == derived.path  # cached
+    source = sumolib.net.readNet(str(GRID_NET), withInternal=True)
+    copy = sumolib.net.readNet(str(derived.path), withInternal=True)
+    for edge in source.getEdges(withInternal=True):
+        for lane in edge.getLanes():
+            twin = copy.getLane(lane.getID())
+            assert twin.getShape() == lane.getShape() and twin.getWidth() == lane.getWidth()
+    home = copy.getEdge(HOME_EDGE_ID)
+    (xmin, ymin), _ = source.getBBoxXY()
+    assert home.getLanes()[0].getPermissions() == {"pedestrian"}
+    assert max(x for x, _ in home.getShape()) < xmin - 500 and home.getShape()[0][1] < ymin - 500
+    # and the text outside the inserted lines is the source's, byte for byte
+    source_lines = gzip.open(GRID_NET, "rt").read().splitlines()
+    derived_lines = gzip.open(derived.path, "rt").read().splitlines()
+    assert [line for line in derived_lines if HOME_EDGE_ID not in line and line.strip()
+            and line.strip() != "</edge>"] == [
+        line for line in source_lines if line.strip() and line.strip() != "</edge>"]
+
+
+def test_street_geometry_cache_round_trips(tmp_path):
+    fresh = StreetGeometry.from_net(GRID_NET)
+    StreetGeometry.cached(GRID_NET, tmp_path)  # builds the cache file
+    cached = StreetGeometry.cached(GRID_NET, tmp_path)  # reads it
+    assert cached.crossing_ids == fresh.crossing_ids and len(fresh.crossing_ids) == 44
+    for mine, theirs in ((cached.road_polygons, fresh.road_polygons),
+                         (cached.crossing_polygons, fresh.crossing_polygons)):
+        assert len(mine) == len(theirs) and all(
+            a.equals_exact(b, 0.0) for a, b in zip(mine, theirs, strict=True))
+    # grid: 48 edges, one road lane each; sidewalks and internal lanes are not roads
+    assert len(fresh.road_polygons) == 48
+
+
+def test_placement_is_exact_on_grass_sidewalks_roads_and_crossings(grid_traffic, cache_dir):
+    commands = _commands_through(WALK_START, WALK_WAYPOINTS)
+    lanes_on_road = set()
+    with _world(grid_traffic, WALK_START, cache_dir, seed=3, warmup_s=30.0) as world:
+        worst_m = 0.0
+        for speed, yaw_rate in commands:
+            world.apply_command(speed, yaw_rate)
+            world.step()
+            x, y = world.sumo_agent_position()
+            pose = world.agent_pose()
+            worst_m = max(worst_m, math.hypot(x - pose.x_m, y - pose.y_m))
+            lane = world.sumo_agent_lane()
+            if not lane.startswith((HOME_EDGE_ID, ":")):
+                lanes_on_road.add(lane)
+        counts = dict(world.keep_route_counts)
+        end = world.agent_pose()
+    assert len(commands) > 2500  # a long walk
+    assert worst_m < 0.05, worst_m
+    assert (end.x_m, end.y_m) == pytest.approx(WALK_WAYPOINTS[-1], abs=1e-6)
+    # every placement mode was exercised, and SUMO had the person on the road lanes
+    assert counts[KEEP_ROUTE_FREE_HOME] > 1000
+    assert counts[KEEP_ROUTE_FREE_ANY_LANE] > 100
+    assert counts[KEEP_ROUTE_SNAP] > 20
+    assert {"A0A1_1", "A1A0_1", "A2A3_1"} <= lanes_on_road
+
+
+def test_placement_is_exact_in_an_osm_town(cache_dir):
+    # a straight 300 m line through downtown's centre: OSM lanes, junctions, crossings
+    net = NETS_DIR / "downtown" / "downtown.net.xml.gz"
+    (xmin, ymin), (xmax, ymax) = sumolib.net.readNet(str(net)).getBBoxXY()
+    heading = math.radians(30.0)
+    start = Pose((xmin + xmax) / 2 - 150 * math.cos(heading),
+                 (ymin + ymax) / 2 - 150 * math.sin(heading), heading)
+    with _world(TrafficFiles(), start, cache_dir, net=net) as world:
+        world.apply_command(3.0, 0.0)
+        for _ in range(1000):
+            world.step()
+        assert world.max_placement_error_m < 0.05 and world.placement_misses == 0
+        assert world.keep_route_counts[KEEP_ROUTE_FREE_ANY_LANE] > 50
+
+
+def test_pose_integration_matches_the_kinematic_world():
+    from rcr_sumo.sim.kinematic import KinematicConfig, KinematicWorld
+
+    start = Pose(1.0, 2.0, 0.3)
+    kinematic = KinematicWorld(_blank_map(), start, config=KinematicConfig(dt_s=DT_S))
+    pose = start
+    for speed, yaw_rate in [(1.0, 0.5), (0.0, -3.0), (1.4, 0.0), (0.7, 2.0)] * 10:
+        kinematic.apply_command(speed, yaw_rate)
+        kinematic.step()
+        pose = unicycle_step(pose, speed, yaw_rate, DT_S)
+        assert pose == kinematic.agent_pose()
+
+
+def _write_single_car(folder: Path) -> TrafficFiles:
+    routes = folder / "one-car.rou.xml"
+    routes.write_text(
+        '<routes>\n  <vType id="car" vClass="passenger"/>\n'
+        '  <route id="north" edges="B0B1 B1B2"/>\n'
+        '  <vehicle id="car0" type="car" route="north" depart="1" departSpeed="max"/>\n'
+        "</routes>\n"
+    )
+    return TrafficFiles(route_paths=(routes,))
+
+
+def _watch_car(traffic, agent: Pose, cache_dir, steps: int = 450):
+    """(min speed, max front y, min clearance) of car0 while the agent stands at ``agent``."""
+    min_speed, max_front_y, min_gap = math.inf, -math.inf, math.inf
+    with _world(traffic, agent, cache_dir) as world:
+        for _ in range(steps):
+            world.apply_command(0.0, 0.0)
+            world.step()
+            cars = [o for o in world.nearby_obstacles(60.0) if o.obstacle_id == "car0"]
+            if cars:
+                car = cars[0]
+                if world.time_s > 12.0:  # it has had time to reach the agent
+                    min_speed = min(min_speed, car.speed_mps)
+                max_front_y = max(max_front_y, car.y_m + car.length_m / 2)
+                gap = check_safety(agent.x_m, agent.y_m, cars).min_clearance_m
+                assert world.safety_report().min_clearance_m <= gap  # all vehicles, not one
+                min_gap = min(min_gap, gap)
+        lane = world.sumo_agent_lane()
+    return min_speed, max_front_y, min_gap, lane
+
+
+def test_a_car_stops_for_the_agent_on_a_crossing(cache_dir, tmp_path):
+    traffic = _write_single_car(tmp_path)
+    min_speed, front_y, gap, lane = _watch_car(traffic, Pose(101.6, 94.8, 0.0), cache_dir)
+    assert lane == ":B1_c2_0"
+    assert min_speed < 0.1 and front_y < 92.8  # waiting at the stop line
+    assert gap > 0.5
+
+
+def test_a_car_stops_for_the_agent_on_its_lane(cache_dir, tmp_path):
+    traffic = _write_single_car(tmp_path)
+    min_speed, front_y, gap, lane = _watch_car(traffic, Pose(101.6, 50.0, 0.0), cache_dir)
+    assert lane == "B0B1_1"
+    assert min_speed < 0.1 and front_y < 50.0 - 0.3
+    assert gap > 0.5
+
+
+def test_a_car_ignores_the_agent_on_the_sidewalk(cache_dir, tmp_path):
+    traffic = _write_single_car(tmp_path)
+    min_speed, front_y, _gap, lane = _watch_car(traffic, Pose(104.2, 50.0, 0.0), cache_dir)
+    assert lane.startswith(HOME_EDGE_ID)
+    assert front_y > 100.0  # drove on past the junction
+
+
+def test_stepping_in_front_of_a_car_is_reported_as_a_collision(cache_dir, tmp_path):
+    # SUMO brakes no harder than its model allows, and its own person collisions are
+    # unreliable: the bridge's footprint check must see the hit
+    traffic = _write_single_car(tmp_path)
+    reports = []
+    with _world(traffic, Pose(104.2, 50.0, math.pi), cache_dir) as world:
+        for _ in range(300):
+            cars = world.nearby_obstacles(60.0)
+            front_y = max((c.y_m + c.length_m / 2 for c in cars), default=-math.inf)
+            if world.agent_pose().x_m > 103.0 and 50.0 - 6.0 < front_y < 50.0:
+                world.apply_command(2.6 / DT_S, 0.0)  # one step onto the middle of its lane
+            else:
+                world.apply_command(0.0, 0.0)
+            world.step()
+            reports.append(world.safety_report(near_miss_margin_m=1.0))
+        assert world.agent_pose().x_m == pytest.approx(101.6)
+    assert any(r.collision for r in reports)
+    assert any(r.near_miss for r in reports)
+
+
+def test_a_users_sumocfg_runs_on_the_derived_net(cache_dir, tmp_path):
+    one_car = _write_single_car(tmp_path).route_paths[0]
+    config = tmp_path / "mine.sumocfg"
+    config.write_text(
+        "<configuration>\n  <input>\n"
+        f'    <net-file value="{GRID_NET}"/>\n    <route-files value="{one_car.name}"/>\n'
+        "  </input>\n</configuration>\n"
+    )
+    with _world(user_traffic(config), Pose(101.6, 50.0, 0.0), cache_dir) as world:
+        for _ in range(100):
+            world.step()
+        assert [o.obstacle_id for o in world.all_vehicles()] == ["car0"]
+        assert world.sumo_agent_lane() == "B0B1_1"  # the home edge exists: derived net
+
+
+def test_nearby_vehicles_are_libsumos_vehicles_within_range(grid_traffic, cache_dir):
+    near_m = 40.0
+    commands = _commands_through(WALK_START, WALK_WAYPOINTS)[:1500]
+    compared = 0
+    with _world(grid_traffic, WALK_START, cache_dir, seed=3, warmup_s=60.0) as world:
+        for step, (speed, yaw_rate) in enumerate(commands):
+            world.apply_command(speed, yaw_rate)
+            world.step()
+            if step % 25:
+                continue
+            pose = world.agent_pose()
+            # also at the subscription's own range: vehicles are in by centre, not bumper
+            for range_m in (near_m, world.config.subscription_range_m):
+                near = {o.obstacle_id: o for o in world.nearby_obstacles(range_m)}
+                every = [o for o in world.all_vehicles()
+                         if math.hypot(o.x_m - pose.x_m, o.y_m - pose.y_m) <= range_m]
+                assert set(near) == {o.obstacle_id for o in every}
+                for vehicle in every:
+                    seen = near[vehicle.obstacle_id]
+                    assert (seen.x_m, seen.y_m, seen.vx_mps, seen.vy_mps) == pytest.approx(
+                        (vehicle.x_m, vehicle.y_m, vehicle.vx_mps, vehicle.vy_mps), abs=1e-9)
+                    assert (seen.length_m, seen.width_m) == (vehicle.length_m, vehicle.width_m)
+                compared += len(every)
+        with pytest.raises(SimulationError):
+            world.nearby_obstacles(1000.0)  # beyond the subscription
+    assert compared > 20
+
+
+# --- pedestrian signals --------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def signal_net(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("tls-net")
+    net = folder / "tls.net.xml.gz"
+    run_program(
+        ["netgenerate", "--grid", "--grid.number", "3", "--grid.length", "100", "-L", "1",
+         "--sidewalks.guess", "--crossings.guess", "--walkingareas", "--tls.guess",
+         "--tls.guess.threshold", "0", "--seed", "1", "-o", net],
+        what="building a grid with traffic lights",
+    )
+    return net
+
+
+def _static_signal(net_path: Path):
+    """crossing id -> function(time_s) -> (state char, next switch time_s), from the net file."""
+    net = sumolib.net.readNet(
+        str(net_path), withInternal=True, withPedestrianConnections=True, withPrograms=True
+    )
+    expected = {}
+    for tls in net.getTrafficLights():
+        program = next(iter(tls.getPrograms().values()))
+        phases = [(float(p.duration), p.state) for p in program.getPhases()]
+        for _in_lane, out_lane, index in tls.getConnections():
+            if out_lane.getEdge().getFunction() == "crossing":
+                expected[out_lane.getEdge().getID()] = (phases, index)
+
+    def at(crossing_id: str, time_s: float):
+        phases, index = expected[crossing_id]
+        cycle = sum(d for d, _ in phases)
+        into, start = time_s % cycle, time_s - time_s % cycle
+        for duration, state in phases:
+            if into < duration:
+                return state[index], start + duration
+            into -= duration
+            start += duration
+        raise AssertionError("unreachable")
+
+    return expected, at
+
+
+def test_pedestrian_signal_matches_the_traffic_light_program(signal_net, cache_dir):
+    expected, at = _static_signal(signal_net)
+    checked = {"green": 0, "red": 0}
+    with _world(TrafficFiles(), Pose(-20.0, -20.0, 0.0), cache_dir, net=signal_net) as world:
+        assert set(world.signalled_crossings()) == set(expected)
+        for _ in range(1200):
+            world.apply_command(0.0, 0.0)
+            world.step()
+            now_s = world.sumo_time_s
+            for crossing_id in expected:
+                # a light due to switch at t still shows its old state after the step to t
+                # (it reports 0 s to the switch); the new one shows from the next step
+                char, switch_s = at(crossing_id, now_s - 1e-6)
+                signal = world.pedestrian_signal(crossing_id)
+                assert signal.state == ("green" if char in "Gg" else "red"), (crossing_id, now_s)
+                assert signal.seconds_to_switch == pytest.approx(switch_s - now_s, abs=1e-6)
+                checked[signal.state] += 1
+        assert world.pedestrian_signal(":no_such_c0") is None
+    assert checked["green"] > 100 and checked["red"] > 100
+
+
+def test_signal_ahead_is_the_crossing_the_agent_walks_into(signal_net, cache_dir):
+    # walk north on the east sidewalk of the road into junction B1 at (100, 100): the
+    # crossing south of it is under the agent's feet first, then stays until it is left
+    net = sumolib.net.readNet(str(signal_net), withInternal=True)
+    crossing = next(e for e in net.getEdges(withInternal=True) if e.getFunction() == "crossing"
+                    and {c.getID() for c in e.getCrossingEdges()} == {"B1B0", "B0B1"})
+    (cx0, cy), (cx1, _) = crossing.getLanes()[0].getShape()
+    start = Pose(max(cx0, cx1) - 1.5, cy - 10.0, math.pi / 2)
+    seen = []
+    with _world(TrafficFiles(), start, cache_dir, net=signal_net, signal_lookahead_m=5.0) as world:
+        assert world.pedestrian_signal_ahead() is None  # 10 m away, looking 5 m ahead
+        world.apply_command(1.0, 0.0)
+        for _ in range(100):
+            world.step()
+            signal = world.pedestrian_signal_ahead()
+            seen.append(None if signal is None else (signal.crossing_id, signal.distance_m))
+            if signal is not None:
+                state = world.pedestrian_signal(signal.crossing_id)
+                assert signal.green == state.green
+    ids = {s[0] for s in seen if s is not None}
+    assert ids == {crossing.getID()}
+    distances = [s[1] for s in seen if s is not None]
+    assert distances[0] == pytest.approx(5.0, abs=0.15)
+    assert distances == sorted(distances, reverse=True) and distances[-1] == 0.0
+
+
+# --- determinism and the one-simulation guard ------------------------------------------------
+
+
+def run_scripted_episode(net: str, routes: str, cache_dir: str, seed: int, steps: int):
+    """A scripted walk among traffic; every step's pose and nearby vehicles (worker target)."""
+    traffic = TrafficFiles(route_paths=(Path(routes),))
+    commands = _commands_through(WALK_START, WALK_WAYPOINTS)[:steps]
+    trace = []
+    with _world(traffic, WALK_START, cache_dir, net=Path(net), seed=seed, warmup_s=60.0) as world:
+        for speed, yaw_rate in commands:
+            world.apply_command(speed, yaw_rate)
+            world.step()
+            pose = world.agent_pose()
+            vehicles = tuple((o.obstacle_id, o.x_m, o.y_m, o.speed_mps)
+                             for o in world.nearby_obstacles(50.0))
+            trace.append((world.time_s, pose.x_m, pose.y_m, pose.yaw_rad, vehicles))
+    return trace
+
+
+def test_same_seed_gives_the_same_run_step_for_step(grid_traffic, cache_dir):
+    args = (str(GRID_NET), str(grid_traffic.route_paths[0]), str(cache_dir), 7, 800)
+    first = run_in_worker(run_scripted_episode, *args, timeout_s=120)
+    second = run_in_worker(run_scripted_episode, *args, timeout_s=120)
+    assert first.ok and second.ok, (first.failure, second.failure)
+    assert len(first.value) == 800
+    assert sum(len(step[-1]) for step in first.value) > 100  # there was traffic to compare
+    assert first.value == second.value
+
+
+def test_a_second_simulation_in_the_same_process_is_refused(cache_dir):
+    with _world(TrafficFiles(), WALK_START, cache_dir) as world:
+        with pytest.raises(SimulationError, match="already open"):
+            _world(TrafficFiles(), WALK_START, cache_dir).start()
+        world.step()  # the first is unharmed
+    with _world(TrafficFiles(), WALK_START, cache_dir) as again:  # after close: fine
+        again.step()
+        assert again.time_s == pytest.approx(DT_S)
+    with pytest.raises(SimulationError, match="not started"):
+        again.step()
