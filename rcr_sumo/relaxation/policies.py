@@ -1,0 +1,177 @@
+"""Relaxation policies: when to relax (Eq. 2), which region (Eqs. 3-5), and the rewrite.
+
+A :class:`RelaxationPolicy` plugs into the navigator as its task policy: after every plan
+(or "no plan") it is shown what was planned, and it may answer with a relaxed task.
+
+The trigger (Eq. 2), as this project reads it: relax when ``d_robot > d_min + threshold``,
+where ``d_robot`` is the length of the best path the current task allows (the global grid
+path; infinite when there is no plan) and ``d_min`` the Manhattan distance from the robot to
+the goal. Manhattan, not straight-line: in a town of blocks, a walk that crosses at corners
+is about as long as the Manhattan distance, so the trigger stays quiet for the usual detour
+to a crosswalk and fires for the long way round a block or when there is no way at all.
+
+The candidates are the regions the agent knows of whose class the task constrains (a class
+proposition occurring negatively in the original task, e.g. ``road`` in ``G !road``), not
+yet relaxed. A relaxed region stays relaxed for the episode. Each decision is kept, with the
+trigger's distances and every candidate's scores, for the logs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rcr_sumo.ltl import Formula
+from rcr_sumo.relaxation.config import RelaxationConfig
+from rcr_sumo.relaxation.rewrite import drop_constraints, negative_occurrences, relax_region
+from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate, manhattan_m, score_candidates
+
+# Ground classes a task may forbid; a constraint on another proposition (e.g. ``goal``) is
+# not a region class and is never relaxed.
+RELAXABLE_CLASSES = ("crosswalk", "grass", "road", "sidewalk")
+CANDIDATES_KEPT_IN_LOG = 25  # the best ones; a town can have thousands of candidates
+
+
+@dataclass(frozen=True)
+class RelaxationDecision:
+    """One relaxation: why it fired, what was considered, what was chosen."""
+
+    time_s: float
+    method: str
+    d_robot_m: float  # inf when there was no plan
+    d_min_m: float
+    threshold_m: float
+    chosen: Candidate
+    candidates: tuple[ScoredCandidate, ...]  # best first (random: in the order considered)
+    candidate_count: int
+    task_before: str
+    task_after: str
+
+    def as_record(self) -> dict:
+        """A plain dict for the episode log."""
+        return {
+            "t_s": self.time_s,
+            "method": self.method,
+            "d_robot_m": None if math.isinf(self.d_robot_m) else self.d_robot_m,
+            "d_min_m": self.d_min_m,
+            "threshold_m": self.threshold_m,
+            "chosen_region": self.chosen.region,
+            "chosen_label": self.chosen.label,
+            "candidate_count": self.candidate_count,
+            "candidates": [
+                {**c.as_record(), "chosen": c.candidate == self.chosen} for c in self.candidates
+            ],
+            "task_before": self.task_before,
+            "task_after": self.task_after,
+        }
+
+
+def constrained_classes(task: Formula) -> tuple[str, ...]:
+    """The region classes a task forbids somewhere (its constraints)."""
+    negative = negative_occurrences(task)
+    return tuple(label for label in RELAXABLE_CLASSES if label in negative)
+
+
+@dataclass
+class RelaxationPolicy:
+    """The relaxation method of one episode (see the module docstring).
+
+    ``map_size_m`` is Eq. 3's ``l``: the larger side of the map the agent navigates.
+    """
+
+    config: RelaxationConfig
+    original_task: Formula
+    map_size_m: float
+    decisions: list[RelaxationDecision] = field(default_factory=list)
+    relaxed: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self._rng = np.random.default_rng(self.config.seed)
+        self._classes = constrained_classes(self.original_task)
+        self._weight = (
+            self.config.weight_for_map(self.map_size_m) if self.config.uses_scores else 0.0
+        )
+
+    @property
+    def weight(self) -> float:
+        """Eq. 5's ``w`` in use on this map."""
+        return self._weight
+
+    def initial_task(self) -> Formula:
+        """The task the episode starts with: the original, or (``full``) none of its constraints."""
+        if self.config.method == "full":
+            return drop_constraints(self.original_task, self._classes)
+        return self.original_task
+
+    def triggered(self, d_robot_m: float, d_min_m: float) -> bool:
+        """Eq. 2."""
+        return d_robot_m > d_min_m + self.config.threshold_m
+
+    def revise(self, context) -> Formula | None:
+        """After a plan: a relaxed task if Eq. 2 fires and a candidate is left, else None.
+
+        ``context`` is the navigator's plan context (the task, the plan and its path, the
+        transition system, the agent's and the goal's positions, the time).
+        """
+        if self.config.method in ("zero", "full") or context.goal_xy_m is None:
+            return None
+        if len(self.relaxed) >= self.config.max_relaxations:
+            return None
+        d_robot = planned_distance_m(context)
+        d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m)
+        if not self.triggered(d_robot, d_min):
+            return None
+        candidates = list(self._candidates(context.transition_system))
+        if not candidates:
+            return None
+        chosen, considered = self._choose(candidates, context.goal_xy_m)
+        relaxed_task = relax_region(context.task, chosen.region, chosen.label)
+        self.relaxed.append(chosen.region)
+        self.decisions.append(
+            RelaxationDecision(
+                time_s=context.time_s,
+                method=self.config.method,
+                d_robot_m=d_robot,
+                d_min_m=d_min,
+                threshold_m=self.config.threshold_m,
+                chosen=chosen,
+                candidates=tuple(considered[:CANDIDATES_KEPT_IN_LOG]),
+                candidate_count=len(candidates),
+                task_before=str(context.task),
+                task_after=str(relaxed_task),
+            )
+        )
+        return relaxed_task
+
+    def _candidates(self, ts) -> Iterable[Candidate]:
+        done = set(self.relaxed)
+        for region in ts.region_map.regions:
+            label = region.class_name
+            if label in self._classes and region.name not in done:
+                yield Candidate(region.name, label, region.centre_xy_m)
+
+    def _choose(
+        self, candidates: list[Candidate], goal_xy_m: tuple[float, float]
+    ) -> tuple[Candidate, list[ScoredCandidate]]:
+        if self.config.method == "random":
+            chosen = candidates[int(self._rng.integers(len(candidates)))]
+            return chosen, []
+        scored = score_candidates(
+            candidates,
+            goal_xy_m,
+            self.map_size_m,
+            self.config.commonsense,
+            self._weight,
+            self.config.scoring,
+        )
+        return scored[0].candidate, scored
+
+
+def planned_distance_m(context) -> float:
+    """``d_robot``: the length of the planned path to the goal; inf when there is none."""
+    if not context.plan.found or context.path is None or not context.path.found:
+        return math.inf
+    return float(context.path.length_m)

@@ -1,0 +1,187 @@
+"""The relaxation methods in scripted situations on the kinematic world (paper Fig. 6)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from rcr_sumo.errors import InputError
+from rcr_sumo.ltl import parse
+from rcr_sumo.maps.semantic_map import Label
+from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
+from rcr_sumo.relaxation.config import RelaxationConfig
+from rcr_sumo.relaxation.policies import RelaxationPolicy, constrained_classes
+from rcr_sumo.sim.interface import Pose
+from rcr_sumo.sim.kinematic import KinematicWorld
+from rcr_sumo.sim.perception import SensorConfig
+from tests.relaxation.towns import NORTH_Y_M, SOUTH_Y_M, street
+
+SIDEWALKS_ONLY = parse("F goal & G(!road & !crosswalk & !grass)")
+FULL_VIEW = NavigatorConfig(sensor=SensorConfig(full=True))
+
+
+def _run(smap, start_xy, goal_xy, method="reactive", config=FULL_VIEW, max_steps=2500, **relax):
+    policy = RelaxationPolicy(
+        RelaxationConfig(method=method, **relax), SIDEWALKS_ONLY, max(smap.size_m)
+    )
+    world = KinematicWorld(smap, Pose(start_xy[0], start_xy[1], 0.0))
+    navigator = Navigator(world, policy.initial_task(), goal_xy, config, policy=policy)
+    result = navigator.run(max_steps)
+    return world, policy, result
+
+
+def _relaxed_labels(policy):
+    return [decision.chosen.label for decision in policy.decisions]
+
+
+# The goal across the street, 43 m east; a crosswalk 40 m east of the start.
+CROSSWALK_AHEAD = [(Label.CROSSWALK, 40.0, 44.0)]
+START = (2.0, SOUTH_Y_M)
+GOAL_ACROSS = (45.0, NORTH_Y_M)
+
+
+def test_reactive_relaxes_the_crosswalk_never_the_road():
+    world, policy, result = _run(street(100, CROSSWALK_AHEAD), START, GOAL_ACROSS)
+    assert result.status is NavigationStatus.REACHED
+    assert _relaxed_labels(policy) == ["crosswalk"]
+    visited = set(world.visited_labels)
+    assert Label.CROSSWALK in visited
+    assert Label.ROAD not in visited and Label.GRASS not in visited
+    first = policy.decisions[0]
+    assert math.isinf(first.d_robot_m)  # no plan at all under "sidewalks only"
+    assert first.d_min_m == pytest.approx(abs(45 - 2) + abs(NORTH_Y_M - SOUTH_Y_M), abs=0.5)
+    assert first.candidates[0].candidate == first.chosen  # best first
+    assert {c.candidate.label for c in first.candidates} >= {"road", "crosswalk"}
+
+
+def test_zero_never_relaxes_and_fails():
+    world, policy, result = _run(street(100, CROSSWALK_AHEAD), START, GOAL_ACROSS, "zero")
+    assert result.status is NavigationStatus.NO_PLAN
+    assert policy.decisions == []
+    assert set(world.visited_labels) == {Label.SIDEWALK}
+
+
+def test_full_drops_every_constraint_and_walks_straight_over_the_road():
+    world, policy, result = _run(street(100, CROSSWALK_AHEAD), START, GOAL_ACROSS, "full")
+    assert result.status is NavigationStatus.REACHED
+    assert policy.initial_task() == parse("F goal")
+    assert policy.decisions == []
+    assert Label.ROAD in set(world.visited_labels)
+
+
+def test_distance_only_takes_the_road():
+    world, policy, result = _run(street(100, CROSSWALK_AHEAD), START, GOAL_ACROSS, "distance-only")
+    assert result.status is NavigationStatus.REACHED
+    assert _relaxed_labels(policy)[0] == "road"
+    assert Label.ROAD in set(world.visited_labels)
+
+
+def test_only_without_crosswalk_and_lawn_is_a_road_relaxed():
+    world, policy, result = _run(street(100, []), START, GOAL_ACROSS)
+    assert result.status is NavigationStatus.REACHED
+    assert _relaxed_labels(policy) == ["road"]
+    decision = policy.decisions[0]
+    roads = [c for c in decision.candidates if c.candidate.label == "road"]
+    # The stretch of road nearest the goal, and only a stretch: the street has several.
+    assert len(roads) > 1
+    assert decision.chosen == min(roads, key=lambda c: c.d_constraint_m).candidate
+    assert Label.ROAD in set(world.visited_labels)
+
+
+# A lawn crosses the street next to the goal; a crosswalk either far away or close by.
+LAWN = (Label.GRASS, 110.0, 120.0)
+GOAL_BY_LAWN = (116.0, NORTH_Y_M)
+D_30 = {"weight": None, "grass_over_crosswalk_m": 30.0}
+
+
+def test_reactive_prefers_the_lawn_to_a_crosswalk_beyond_d():
+    far = street(140, [(Label.CROSSWALK, 20.0, 24.0), LAWN])
+    world, policy, result = _run(far, START, GOAL_BY_LAWN, **D_30)
+    assert result.status is NavigationStatus.REACHED
+    assert _relaxed_labels(policy) == ["grass"]
+    assert Label.CROSSWALK not in set(world.visited_labels)
+
+
+def test_reactive_takes_a_crosswalk_within_d():
+    near = street(140, [(Label.CROSSWALK, 96.0, 100.0), LAWN])  # 18 m farther than the lawn
+    world, policy, result = _run(near, START, GOAL_BY_LAWN, **D_30)
+    assert result.status is NavigationStatus.REACHED
+    assert _relaxed_labels(policy) == ["crosswalk"]
+    assert Label.GRASS not in set(world.visited_labels)
+
+
+# Crosswalks that lead nowhere (to a walled-off sidewalk) and a lawn that leads to the goal.
+def _useless_crosswalks_town():
+    pieces = [(Label.CROSSWALK, x, x + 4.0) for x in (10.0, 25.0, 40.0, 55.0, 70.0, 85.0)]
+    smap = street(180, [*pieces, (Label.GRASS, 160.0, 170.0)])
+    labels = smap.labels.copy()
+    # Buildings cut the north sidewalk at x = 100 m: the crosswalks' side never reaches the goal.
+    labels[48:54, 200:204] = Label.BUILDING
+    return smap.with_labels(labels, smap.segments)
+
+
+def test_commonsense_only_fails_to_reach_a_far_goal_that_reactive_reaches():
+    town = _useless_crosswalks_town()
+    goal = (166.0, NORTH_Y_M)
+    _, commonsense, failed = _run(town, START, goal, "commonsense-only", max_relaxations=5)
+    assert failed.status is NavigationStatus.NO_PLAN
+    assert _relaxed_labels(commonsense) == ["crosswalk"] * 5  # top score, no sense of distance
+    world, reactive, reached = _run(town, START, goal, max_relaxations=5)
+    assert reached.status is NavigationStatus.REACHED
+    assert _relaxed_labels(reactive) == ["grass"]
+
+
+def test_random_relaxes_reproducibly_by_seed():
+    town = street(100, CROSSWALK_AHEAD)
+    runs = [_run(town, START, GOAL_ACROSS, "random", seed=seed)[1] for seed in (1, 1, 2, 3, 4)]
+    chosen = [[d.chosen.region for d in policy.decisions] for policy in runs]
+    assert chosen[0] == chosen[1]
+    assert len({tuple(c) for c in chosen[1:]}) > 1  # other seeds, other choices
+
+
+def test_partial_sensing_finds_the_need_to_relax_on_the_way():
+    partial = NavigatorConfig(sensor=SensorConfig(range_m=12.0))
+    world, policy, result = _run(street(100, CROSSWALK_AHEAD), START, GOAL_ACROSS, config=partial)
+    assert result.status is NavigationStatus.REACHED
+    assert policy.decisions, "the agent must relax once it sees the street"
+    first = policy.decisions[0]
+    assert first.time_s > 0.0  # not at the start: unseen ground looked passable
+    assert _relaxed_labels(policy) == ["crosswalk"]
+    assert Label.ROAD not in set(world.visited_labels)
+
+
+def test_a_relaxed_region_stays_relaxed_and_decisions_are_logged():
+    _, policy, _ = _run(street(100, []), START, GOAL_ACROSS)
+    record = policy.decisions[0].as_record()
+    assert record["chosen_region"] == policy.relaxed[0]
+    assert record["task_after"].count(policy.relaxed[0]) == 1
+    assert sum(c["chosen"] for c in record["candidates"]) == 1
+    assert len(set(policy.relaxed)) == len(policy.relaxed)
+
+
+def test_constrained_classes_of_tasks():
+    assert constrained_classes(SIDEWALKS_ONLY) == ("crosswalk", "grass", "road")
+    assert constrained_classes(parse("F goal & G !road")) == ("road",)
+    assert constrained_classes(parse("F(road & F goal)")) == ()
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"method": "sideways"}, "unknown relaxation method 'sideways'"),
+        ({"threshold_m": -1.0}, "threshold_m must be zero or more"),
+        ({"weight": 1.0, "grass_over_crosswalk_m": 30.0}, "not both"),
+        ({"max_relaxations": 0}, "at least 1"),
+    ],
+)
+def test_bad_relaxation_settings_fail_before_any_run(settings, message):
+    with pytest.raises(InputError, match=message):
+        RelaxationConfig(**settings)
+
+
+def test_a_commonsense_source_without_a_needed_label_fails_at_load():
+    from rcr_sumo.relaxation.commonsense import PaperScores
+
+    with pytest.raises(InputError, match="no commonsense score for label 'road'"):
+        RelaxationConfig(commonsense=PaperScores({"crosswalk": 0.59, "grass": 0.44}))
