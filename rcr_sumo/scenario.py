@@ -27,6 +27,7 @@ from rcr_sumo.planning.dwa import DwaConfig
 from rcr_sumo.relaxation.commonsense import NumberbatchScores, PaperScores
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.sim.perception import SensorConfig
+from rcr_sumo.sim.traffic import TrafficConfig, TrafficFiles
 
 SIDEWALKS_ONLY = "F goal & G(!road & !crosswalk & !grass)"
 SCENARIO_FORMAT = 1
@@ -35,15 +36,15 @@ ROBOT_KEYS = tuple(f.name for f in dataclasses.fields(DwaConfig) if f.name != "d
 
 @dataclass(frozen=True)
 class TrafficSpec:
-    """Where vehicles come from: SUMO's randomTrips, the user's routes, a .sumocfg, or none."""
+    """Where vehicles come from: SUMO's randomTrips (``random``), the user's own route files
+    or ``.sumocfg`` (``files``), or nowhere (both None)."""
 
-    kind: str  # "random", "routes", "sumocfg", "none"
-    period_s: float = 2.0  # random: one vehicle every period_s on average
-    end_s: float = 3600.0  # random: last departure
-    seed: int = 0
-    fringe_factor: float = 5.0  # random: trips start and end at the edge of town more often
-    route_files: tuple[Path, ...] = ()
-    sumocfg: Path | None = None
+    random: TrafficConfig | None = None
+    files: TrafficFiles | None = None
+
+    @property
+    def kind(self) -> str:
+        return "random" if self.random else "files" if self.files else "none"
 
 
 @dataclass(frozen=True)
@@ -250,28 +251,35 @@ def _read_traffic(table: _Table, seed: int) -> TrafficSpec:
         raise ScenarioError(
             f"{table._where('kind')} must be one of {', '.join(kinds)}, got {kind!r}"
         )
-    spec = TrafficSpec(kind=kind)
-    if kind == "random":
-        spec = TrafficSpec(
-            kind=kind,
-            period_s=table.number("period_s", 2.0, positive=True),
-            end_s=table.number("end_s", 3600.0, positive=True),
-            seed=table.get("seed", int, seed),
-            fringe_factor=table.number("fringe_factor", 5.0, minimum=1.0),
-        )
-    elif kind == "routes":
-        files = table.get("route_files", list, required=True)
-        if not files or not all(isinstance(f, str) for f in files):
-            raise ScenarioError(f"{table._where('route_files')} must be a list of file names")
-        resolved = []
-        for name in files:
-            route = (table.path.parent / name).resolve()
-            if not route.is_file():
-                raise ScenarioError(f"{table._where('route_files')}: {name} does not exist")
-            resolved.append(route)
-        spec = TrafficSpec(kind=kind, route_files=tuple(resolved))
-    elif kind == "sumocfg":
-        spec = TrafficSpec(kind=kind, sumocfg=table.file("sumocfg", required=True))
+    spec = TrafficSpec()
+    try:
+        if kind == "random":
+            spec = TrafficSpec(
+                random=TrafficConfig(
+                    seed=table.get("seed", int, seed),
+                    period_s=table.number("period_s", 2.0, positive=True),
+                    end_s=table.number("end_s", 3600.0, positive=True),
+                    fringe_factor=table.number("fringe_factor", 5.0, minimum=1.0),
+                    min_distance_m=table.number("min_distance_m", 0.0, minimum=0.0),
+                )
+            )
+        elif kind == "routes":
+            names = table.get("route_files", list, required=True)
+            if not names or not all(isinstance(name, str) for name in names):
+                raise ScenarioError(f"{table._where('route_files')} must be a list of file names")
+            routes = []
+            for name in names:
+                route = (table.path.parent / name).resolve()
+                if not route.is_file():
+                    raise ScenarioError(f"{table._where('route_files')}: {name} does not exist")
+                routes.append(route)
+            spec = TrafficSpec(files=TrafficFiles(route_paths=tuple(routes)))
+        elif kind == "sumocfg":
+            spec = TrafficSpec(files=TrafficFiles(sumocfg=table.file("sumocfg", required=True)))
+    except ScenarioError:
+        raise
+    except RcrError as error:
+        raise ScenarioError(f"{table.path}: traffic: {error}") from None
     table.finish()
     return spec
 

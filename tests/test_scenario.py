@@ -49,8 +49,8 @@ def test_a_good_scenario_loads_with_defaults(tmp_path):
     assert scenario.net.name == "grid"
     assert scenario.seed == 3 and scenario.time_limit_s == 120.0
     assert scenario.output_dir == (tmp_path / "results").resolve()
-    assert scenario.traffic.kind == "random" and scenario.traffic.period_s == 4.0
-    assert scenario.traffic.seed == 3  # the scenario's seed unless traffic gives its own
+    assert scenario.traffic.kind == "random" and scenario.traffic.random.period_s == 4.0
+    assert scenario.traffic.random.seed == 3  # the scenario's seed unless traffic has its own
     assert scenario.task == SIDEWALKS_ONLY
     assert scenario.robot.max_speed_mps == 1.2 and scenario.robot.dt_s == 0.1
     assert scenario.sensor.range_m == 25.0

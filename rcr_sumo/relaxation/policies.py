@@ -61,12 +61,28 @@ class RelaxationDecision:
             "chosen_region": self.chosen.region,
             "chosen_label": self.chosen.label,
             "candidate_count": self.candidate_count,
-            "candidates": [
-                {**c.as_record(), "chosen": c.candidate == self.chosen} for c in self.candidates
-            ],
+            "candidates": self._candidate_records(),
             "task_before": self.task_before,
             "task_after": self.task_after,
         }
+
+    def _candidate_records(self) -> list[dict]:
+        records = [{**c.as_record(), "chosen": c.candidate == self.chosen} for c in self.candidates]
+        if not any(record["chosen"] for record in records):  # random: scores play no part
+            chosen = self.chosen
+            records.insert(
+                0,
+                {
+                    "region": chosen.region,
+                    "label": chosen.label,
+                    "centre_xy_m": list(chosen.centre_xy_m),
+                    "s_d": None,
+                    "s_c": None,
+                    "s_s": None,
+                    "chosen": True,
+                },
+            )
+        return records
 
 
 def constrained_classes(task: Formula) -> tuple[str, ...]:

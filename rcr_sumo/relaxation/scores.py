@@ -58,9 +58,9 @@ class ScoredCandidate:
             "label": self.candidate.label,
             "centre_xy_m": list(self.candidate.centre_xy_m),
             "d_constraint_m": self.d_constraint_m,
-            "S_d": self.distance_score,
-            "S_c": self.commonsense_score,
-            "S_s": self.combined_score,
+            "s_d": self.distance_score,
+            "s_c": self.commonsense_score,
+            "s_s": self.combined_score,
             "rank_score": self.rank_score,
         }
 

@@ -1,0 +1,497 @@
+"""The agent's loop: perceive -> update map -> (re)plan when needed -> command.
+
+:class:`Navigator` owns one agent in one :class:`~rcr_sumo.sim.interface.World`. Each
+:meth:`Navigator.step`:
+
+1. reads the pose and lets the semantic sensor reveal the ground around it;
+2. advances the task's Büchi state when the agent has entered another region (so a task
+   such as ``F(a & F b)`` keeps the progress it made; a violated task shows up as an empty
+   state set);
+3. replans (regions -> transition system -> product search -> grid path) when there is no
+   plan yet, the task changed, or the map changed where the plan runs (at once if the change
+   is close, otherwise at most every ``min_replan_interval_s``);
+4. asks the optional :class:`TaskPolicy` whether to change the task after each plan (the
+   relaxation stage plugs in here: it sees the plan or the "no plan" reason, and may return
+   a relaxed formula, which is planned for at once);
+5. runs the DWA against the global path and the moving obstacles and applies its command.
+
+The task is an LTL :class:`~rcr_sumo.ltl.Formula` held by the navigator; :meth:`set_task`
+replaces it and forces a replan (the Büchi run restarts from the new automaton's initial
+state in the current region).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+from typing import Protocol
+
+import numpy as np
+
+from rcr_sumo.errors import PlanningError
+from rcr_sumo.ltl import BuchiAutomaton, Formula, parse, to_buchi
+from rcr_sumo.maps.semantic_map import SemanticMap
+from rcr_sumo.planning.dwa import (
+    Circle,
+    DwaCommand,
+    DwaConfig,
+    RobotState,
+    brake_command,
+    distance_to_polyline,
+    dwa_control,
+)
+from rcr_sumo.planning.global_path import CostMapConfig, GlobalPath, plan_global_path
+from rcr_sumo.planning.task_plan import (
+    TaskPlan,
+    advance_buchi_states,
+    corridor_regions,
+    initial_buchi_states,
+    plan_task,
+)
+from rcr_sumo.regions.growing import RegionConfig, RegionGrower, RegionMap, split_instances
+from rcr_sumo.regions.transition_system import TransitionSystem, build_transition_system
+from rcr_sumo.sim.interface import World
+from rcr_sumo.sim.perception import SemanticLidar, SensorConfig
+
+
+class NavigationStatus(Enum):
+    RUNNING = "running"
+    REACHED = "reached"  # at the end of an accepting plan
+    NO_PLAN = "no_plan"  # the task cannot be satisfied on what the agent knows
+    VIOLATED = "violated"  # the run so far already broke the task
+    TIMEOUT = "timeout"
+
+
+@dataclass(frozen=True)
+class NavigatorConfig:
+    dwa: DwaConfig = DwaConfig()
+    cost_map: CostMapConfig = CostMapConfig()
+    regions: RegionConfig = RegionConfig()
+    sensor: SensorConfig = SensorConfig()
+    goal_tolerance_m: float = 0.75
+    min_replan_interval_s: float = 1.0
+    urgent_change_distance_m: float = 5.0  # map changes this close replan at once
+    periodic_replan_s: float = 5.0  # any map change replans at least this often
+    static_speed_mps: float = 0.2  # obstacles slower than this are planned around globally
+    static_range_m: float = 12.0  # standing obstacles this close can reroute the path
+    max_task_revisions_per_step: int = 50  # bound on policy rewrites within one step
+
+    def __post_init__(self) -> None:
+        if self.cost_map.robot_radius_m != self.dwa.robot_radius_m:
+            raise PlanningError("cost_map and dwa must use the same robot_radius_m")
+        for name in ("goal_tolerance_m", "min_replan_interval_s", "periodic_replan_s"):
+            if not getattr(self, name) > 0:
+                raise PlanningError(f"NavigatorConfig.{name} must be positive")
+        if self.max_task_revisions_per_step < 0:
+            raise PlanningError("max_task_revisions_per_step must be >= 0")
+
+
+@dataclass(frozen=True)
+class PlanContext:
+    """What a task policy sees after each planning attempt."""
+
+    task: Formula
+    plan: TaskPlan
+    transition_system: TransitionSystem
+    start_region: str
+    path: GlobalPath | None  # the grid path for ``plan`` (None when there is no plan)
+    agent_xy_m: tuple[float, float]
+    goal_xy_m: tuple[float, float] | None
+    time_s: float
+
+
+class TaskPolicy(Protocol):
+    """Decides, after a plan, whether the task should change (e.g. relax a constraint)."""
+
+    def revise(self, context: PlanContext) -> Formula | None:
+        """A new task to plan for, or None to keep the current one."""
+        ...
+
+
+@dataclass(frozen=True)
+class StepReport:
+    time_s: float
+    status: NavigationStatus
+    speed_mps: float
+    yaw_rate_radps: float
+    replanned: bool
+    region: str | None
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class NavigationResult:
+    status: NavigationStatus
+    steps: int
+    time_s: float
+    replans: int
+    reason: str = ""
+    tasks: tuple[Formula, ...] = ()  # every task planned for, in order
+
+
+@dataclass
+class _PlanState:
+    region_map: RegionMap | None = None
+    ts: TransitionSystem | None = None
+    plan: TaskPlan | None = None
+    path: GlobalPath | None = None
+    planned_at_s: float = -math.inf
+    map_version: int = -1
+    pending_change_s: float | None = None  # time of the first unplanned map change
+    reason: str = ""
+
+
+def _same_disc(a, b, tolerance_m: float = 0.3) -> bool:
+    return math.hypot(a[0] - b[0], a[1] - b[1]) <= tolerance_m and abs(a[2] - b[2]) <= tolerance_m
+
+
+class Navigator:
+    """One agent's perceive-plan-act loop in a world (see the module docstring)."""
+
+    def __init__(
+        self,
+        world: World,
+        task: Formula | str,
+        goal_xy_m: tuple[float, float] | None,
+        config: NavigatorConfig = NavigatorConfig(),
+        policy: TaskPolicy | None = None,
+        ground_instances: SemanticMap | None = None,
+    ):
+        """``ground_instances``: ``split_instances(world.ground_map)``, if already computed
+        (it takes seconds on a town; episodes on one town can share it)."""
+        self.world = world
+        self.config = config
+        self.goal_xy_m = None if goal_xy_m is None else (float(goal_xy_m[0]), float(goal_xy_m[1]))
+        self.policy = policy
+        # The sensor reports instances (this sidewalk, that crossing), as region names need.
+        if ground_instances is None:
+            ground_instances = split_instances(world.ground_map)
+        elif ground_instances.shape != world.ground_map.shape:
+            raise PlanningError(
+                "ground_instances must be the world's ground map split into instances"
+            )
+        self.sensor = SemanticLidar(ground_instances, config.sensor)
+        self._grower = RegionGrower(config.regions)
+        self._dirty: list[int] | None = None  # [r0, r1, c0, c1] seen since the last regrow
+        self._task = parse(task) if isinstance(task, str) else task
+        self._buchi: BuchiAutomaton = to_buchi(self._task)
+        self._buchi_states: frozenset[int] | None = None  # None: not started
+        self._region: str | None = None
+        self._plan = _PlanState()
+        self._task_changed = True
+        self._static_discs: list[tuple[float, float, float]] = []  # planned around
+        self._path_retry_at_s = -math.inf
+        self.replans = 0
+        self.tasks: list[Formula] = [self._task]
+        self.status = NavigationStatus.RUNNING
+
+    # --- the task ----------------------------------------------------------------------
+    @property
+    def task(self) -> Formula:
+        return self._task
+
+    @property
+    def buchi(self) -> BuchiAutomaton:
+        return self._buchi
+
+    def set_task(self, task: Formula | str) -> None:
+        """Replace the task; the next step replans for it."""
+        task = parse(task) if isinstance(task, str) else task
+        if task == self._task:
+            return
+        self._task, self._buchi = task, to_buchi(task)
+        self._buchi_states = None
+        self._task_changed = True
+        self.tasks.append(task)
+        if self.status in (NavigationStatus.NO_PLAN, NavigationStatus.VIOLATED):
+            self.status = NavigationStatus.RUNNING
+
+    # --- what the agent currently believes ---------------------------------------------
+    @property
+    def region_map(self) -> RegionMap | None:
+        return self._plan.region_map
+
+    @property
+    def transition_system(self) -> TransitionSystem | None:
+        return self._plan.ts
+
+    @property
+    def task_plan(self) -> TaskPlan | None:
+        return self._plan.plan
+
+    @property
+    def global_path(self) -> GlobalPath | None:
+        return self._plan.path
+
+    @property
+    def buchi_states(self) -> frozenset[int] | None:
+        return self._buchi_states
+
+    # --- the loop ----------------------------------------------------------------------
+    def run(self, max_steps: int) -> NavigationResult:
+        """Step until the goal is reached, planning fails, or ``max_steps`` steps."""
+        report = None
+        for count in range(1, max_steps + 1):
+            report = self.step()
+            if report.status is not NavigationStatus.RUNNING:
+                return self._result(report.status, count, report.reason)
+        status = NavigationStatus.TIMEOUT
+        return self._result(status, max_steps, report.reason if report else "")
+
+    def step(self) -> StepReport:
+        """One control step: perceive, track the task, replan if needed, command, advance."""
+        pose = self.world.agent_pose()
+        observation = self.sensor.observe(pose)
+        self._note_map_change(observation, pose)
+        replanned = False
+        if self.status is NavigationStatus.RUNNING and self._should_replan(pose):
+            self._replan_with_policy(pose)
+            replanned = True
+        if self.status is NavigationStatus.RUNNING:
+            self._track_task(pose)
+        command = self._command(pose) if self.status is NavigationStatus.RUNNING else None
+        if command is None:
+            command = self._stop_command()
+        self.world.apply_command(command.speed_mps, command.yaw_rate_radps)
+        self.world.step()
+        return StepReport(
+            self.world.time_s,
+            self.status,
+            command.speed_mps,
+            command.yaw_rate_radps,
+            replanned,
+            self._region,
+            self._plan.reason,
+        )
+
+    # --- perception and replanning -----------------------------------------------------
+    def _note_map_change(self, observation, pose) -> None:
+        if not observation.newly_seen.any():
+            return
+        self._grow_dirty_window(observation.window)
+        if self._plan.path is None:
+            return
+        corridor = self._plan.path.corridor
+        rows_slice, cols_slice = observation.window
+        new_r, new_c = np.nonzero(observation.newly_seen)
+        new_r = new_r + rows_slice.start
+        new_c = new_c + cols_slice.start
+        smap = self.world.ground_map
+        xs, ys = smap.cell_centre(new_r, new_c)
+        in_corridor = ~corridor.blocked_at(xs, ys)
+        now = self.world.time_s
+        if self._plan.pending_change_s is None:
+            self._plan.pending_change_s = now
+        if in_corridor.any():
+            close = np.hypot(xs[in_corridor] - pose.x_m, ys[in_corridor] - pose.y_m)
+            if close.min() <= self.config.urgent_change_distance_m:
+                self._plan.pending_change_s = -math.inf  # replan at once
+            elif now - self._plan.planned_at_s >= self.config.min_replan_interval_s:
+                self._plan.pending_change_s = -math.inf
+
+    def _grow_dirty_window(self, window: tuple[slice, slice]) -> None:
+        rows, cols = window
+        box = [rows.start, rows.stop, cols.start, cols.stop]
+        if self._dirty is None:
+            self._dirty = box
+        else:
+            d = self._dirty
+            self._dirty = [
+                min(d[0], box[0]),
+                max(d[1], box[1]),
+                min(d[2], box[2]),
+                max(d[3], box[3]),
+            ]
+
+    def _update_regions(self) -> RegionMap:
+        """Regrow the regions of the tiles the sensor changed since the last call."""
+        agent_map = self.sensor.agent_map
+        plan_state = self._plan
+        if plan_state.region_map is None or plan_state.map_version != agent_map.version:
+            changed = None
+            if plan_state.region_map is not None and self._dirty is not None:
+                r0, r1, c0, c1 = self._dirty
+                changed = (slice(r0, r1), slice(c0, c1))
+            plan_state.region_map = self._grower.grow(
+                agent_map.semantic_map, agent_map.known, changed
+            )
+            plan_state.map_version = agent_map.version
+            self._dirty = None
+        return plan_state.region_map
+
+    def _should_replan(self, pose) -> bool:
+        if self._task_changed or self._plan.path is None:
+            return True
+        pending = self._plan.pending_change_s
+        if pending is None:
+            return False
+        if pending == -math.inf:
+            return True
+        return self.world.time_s - self._plan.planned_at_s >= self.config.periodic_replan_s
+
+    def _replan_with_policy(self, pose) -> None:
+        for _ in range(self.config.max_task_revisions_per_step + 1):
+            context = self._replan(pose)
+            if self.policy is None or context is None:
+                return
+            revised = self.policy.revise(context)
+            if revised is None or revised == self._task:
+                return
+            self.set_task(revised)
+
+    def _replan(self, pose) -> PlanContext | None:
+        """Rebuild regions and TS from the agent's map, search the product, find the path."""
+        plan_state = self._plan
+        self._static_discs = []  # standing obstacles are stamped afresh after a full replan
+        self._update_regions()
+        plan_state.ts = build_transition_system(plan_state.region_map, self.goal_xy_m)
+        self._task_changed = False
+        plan_state.pending_change_s = None
+        plan_state.planned_at_s = self.world.time_s
+        self.replans += 1
+        try:
+            start = plan_state.ts.region_at(pose.x_m, pose.y_m, self.config.cost_map.start_snap_m)
+        except PlanningError as error:
+            self._fail(NavigationStatus.NO_PLAN, str(error))
+            return None
+        if self._buchi_states is None or self._region is None:
+            self._buchi_states = initial_buchi_states(plan_state.ts, self._buchi, start)
+            self._region = start
+        if not self._buchi_states:
+            plan = plan_task(plan_state.ts, self._buchi, start)  # explains the violation
+            plan_state.plan, plan_state.path = plan, None
+            self._fail(NavigationStatus.NO_PLAN, plan.reason)
+            return self._context(plan, start, pose)
+        plan = plan_task(plan_state.ts, self._buchi, start, self._buchi_states)
+        plan_state.plan = plan
+        if not plan.found:
+            plan_state.path = None
+            self._fail(NavigationStatus.NO_PLAN, plan.reason)
+            return self._context(plan, start, pose)
+        path = self._plan_path(pose, plan)
+        if not path.found and self._static_discs:  # standing obstacles may block it all
+            self._static_discs = []
+            path = self._plan_path(pose, plan)
+        plan_state.path = path
+        if not path.found:
+            self._fail(NavigationStatus.NO_PLAN, path.reason)
+        else:
+            self.status = NavigationStatus.RUNNING
+            plan_state.reason = ""
+        return self._context(plan, start, pose)
+
+    def _plan_path(self, pose, plan: TaskPlan) -> GlobalPath:
+        return plan_global_path(
+            self._plan.ts,
+            plan.waypoints,
+            corridor_regions(self._plan.ts, self._buchi, plan),
+            (pose.x_m, pose.y_m),
+            self._path_goal(plan),
+            self.config.cost_map,
+            self._static_discs,
+        )
+
+    def _reroute_around_standing(self, pose, obstacles) -> None:
+        """Replan the grid path (not the task) when a standing obstacle blocks it.
+
+        The DWA dodges movers; one that stands still on the path is a local minimum for it
+        (it would wait in front forever), so standing obstacles go into the cost map.
+        """
+        cfg = self.config
+        discs = [
+            (cx, cy, r)
+            for o in obstacles
+            if o.speed_mps < cfg.static_speed_mps
+            and math.hypot(o.x_m - pose.x_m, o.y_m - pose.y_m) <= cfg.static_range_m
+            for cx, cy, r in o.covering_circles()
+        ]
+        new = [d for d in discs if not any(_same_disc(d, old) for old in self._static_discs)]
+        if not new or self.world.time_s < self._path_retry_at_s:
+            return
+        path = self._plan.path.smoothed_xy_m
+        centres = np.array([(x, y) for x, y, _ in new])
+        reach = np.array([r for _, _, r in new]) + cfg.cost_map.robot_radius_m
+        if not np.any(distance_to_polyline(centres, path) < reach):
+            return
+        previous = self._static_discs
+        self._static_discs = discs
+        rerouted = self._plan_path(pose, self._plan.plan)
+        if rerouted.found:
+            self._plan.path = rerouted
+        else:  # blocked for now: keep the old path, wait (the DWA brakes), retry later
+            self._static_discs = previous
+            self._path_retry_at_s = self.world.time_s + cfg.min_replan_interval_s
+
+    def _path_goal(self, plan: TaskPlan) -> tuple[float, float] | None:
+        ts = self._plan.ts
+        if self.goal_xy_m is not None and plan.regions and plan.regions[-1] == ts.goal_region:
+            return self.goal_xy_m
+        return None
+
+    def _context(self, plan: TaskPlan, start: str, pose) -> PlanContext:
+        return PlanContext(
+            self._task,
+            plan,
+            self._plan.ts,
+            start,
+            self._plan.path if plan.found else None,
+            (pose.x_m, pose.y_m),
+            self.goal_xy_m,
+            self.world.time_s,
+        )
+
+    def _fail(self, status: NavigationStatus, reason: str) -> None:
+        self.status = status
+        self._plan.reason = reason
+
+    # --- the task's progress -----------------------------------------------------------
+    def _track_task(self, pose) -> None:
+        ts = self._plan.ts
+        region = ts.region_map.nearest_region(pose.x_m, pose.y_m, self.config.cost_map.start_snap_m)
+        if region is None or region.name == self._region:
+            return
+        self._region = region.name
+        self._buchi_states = advance_buchi_states(ts, self._buchi, self._buchi_states, region.name)
+        if not self._buchi_states:
+            self._fail(NavigationStatus.VIOLATED, f"entering {region.name} broke the task")
+
+    # --- commands ----------------------------------------------------------------------
+    def _command(self, pose) -> DwaCommand | None:
+        path = self._plan.path
+        if path is None or not path.found:
+            return None
+        end = path.smoothed_xy_m[-1]
+        final_region = self._plan.plan.regions[-1]
+        at_end = math.hypot(end[0] - pose.x_m, end[1] - pose.y_m) <= self.config.goal_tolerance_m
+        if at_end and self._region == final_region:
+            self.status = NavigationStatus.REACHED
+            return None
+        state = RobotState(
+            pose.x_m,
+            pose.y_m,
+            pose.yaw_rad,
+            self.world.agent_speed_mps(),
+            self.world.agent_yaw_rate_radps(),
+        )
+        seen = self.world.nearby_obstacles(self.config.dwa.obstacle_range_m)
+        self._reroute_around_standing(pose, seen)
+        path = self._plan.path
+        obstacles = [
+            Circle(cx, cy, o.vx_mps, o.vy_mps, r)
+            for o in seen
+            for cx, cy, r in o.covering_circles()
+        ]
+        return dwa_control(state, path.smoothed_xy_m, path.corridor, obstacles, self.config.dwa)
+
+    def _stop_command(self) -> DwaCommand:
+        """Brake within the limits, along the profile the DWA's admissibility relied on."""
+        state = RobotState(
+            0.0, 0.0, 0.0, self.world.agent_speed_mps(), self.world.agent_yaw_rate_radps()
+        )
+        return brake_command(state, self.config.dwa)
+
+    def _result(self, status: NavigationStatus, steps: int, reason: str) -> NavigationResult:
+        return NavigationResult(
+            status, steps, self.world.time_s, self.replans, reason, tuple(self.tasks)
+        )

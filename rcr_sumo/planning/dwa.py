@@ -1,0 +1,376 @@
+"""The local planner: Dynamic Window Approach (Fox, Burgard, Thrun 1997).
+
+Each control step samples (v, omega) pairs from the dynamic window (the velocities reachable
+within one step under the acceleration limits, clipped to the speed limits) and rolls each
+out for ``predict_time_s`` at constant (v, omega), all samples at once with numpy.
+
+A sample is *admissible* if its rollout keeps ``safety_margin_m`` from every moving
+obstacle (predicted at constant velocity) and if, after this one step, braking as hard as
+the limits allow keeps the robot inside the corridor (Fox et al.'s admissible velocities,
+with the braking profile the fallback uses, so the robot never has to leave the corridor
+to stop). Admissible rollouts that stay inside the corridor for the whole horizon are
+preferred. The best one minimises a weighted sum of: distance of the rollout's end to a
+look-ahead point on the global path, heading away from it, distance to the path, lack of
+speed, corridor inflation (and points outside the corridor), and closeness to moving
+obstacles.
+
+No admissible sample: the robot brakes (:func:`brake_command`). Stopped with no way
+forward (a corner of the corridor): it turns on the spot towards the free direction
+closest to the path ahead.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from rcr_sumo.errors import PlanningError
+from rcr_sumo.planning.global_path import Corridor
+
+
+@dataclass(frozen=True)
+class DwaConfig:
+    """Robot limits and the DWA's sampling and weights."""
+
+    max_speed_mps: float = 1.4
+    min_speed_mps: float = 0.0  # no reversing on a sidewalk
+    max_accel_mps2: float = 1.0
+    max_yaw_rate_radps: float = 1.5
+    max_yaw_accel_radps2: float = 3.0
+    dt_s: float = 0.1
+    predict_time_s: float = 2.0
+    robot_radius_m: float = 0.3
+    speed_samples: int = 9
+    yaw_rate_samples: int = 21
+    lookahead_m: float = 3.0
+    safety_margin_m: float = 0.1  # rollouts passing a moving obstacle closer are inadmissible
+    obstacle_influence_m: float = 1.5  # clearance below which closeness starts to cost
+    obstacle_range_m: float = 15.0  # moving obstacles farther away are ignored
+    weight_target: float = 1.0
+    weight_heading: float = 0.05  # per pi rad of final heading away from the target
+    weight_path: float = 0.2
+    weight_speed: float = 0.6
+    weight_inflation: float = 0.3
+    weight_obstacle: float = 1.5
+
+    def __post_init__(self) -> None:
+        positive = (
+            "max_speed_mps",
+            "max_accel_mps2",
+            "max_yaw_rate_radps",
+            "max_yaw_accel_radps2",
+            "dt_s",
+            "predict_time_s",
+            "robot_radius_m",
+            "lookahead_m",
+            "obstacle_range_m",
+            "obstacle_influence_m",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise PlanningError(f"DwaConfig.{name} must be positive, got {value}")
+        if not 0 <= self.min_speed_mps <= self.max_speed_mps:
+            raise PlanningError("DwaConfig needs 0 <= min_speed_mps <= max_speed_mps")
+        if self.predict_time_s < self.dt_s:
+            raise PlanningError("DwaConfig.predict_time_s must be at least dt_s")
+        if self.speed_samples < 2 or self.yaw_rate_samples < 2:
+            raise PlanningError("DwaConfig needs at least 2 speed and 2 yaw-rate samples")
+        if self.safety_margin_m < 0:
+            raise PlanningError("DwaConfig.safety_margin_m must be >= 0")
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.predict_time_s / self.dt_s))
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """Pose [m, m, rad] and current velocities [m/s, rad/s]."""
+
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    speed_mps: float
+    yaw_rate_radps: float
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A moving obstacle as a circle with constant velocity (vehicles: several circles)."""
+
+    x_m: float
+    y_m: float
+    vx_mps: float
+    vy_mps: float
+    radius_m: float
+
+
+@dataclass(frozen=True)
+class DwaCommand:
+    speed_mps: float
+    yaw_rate_radps: float
+    admissible_samples: int  # 0: no safe motion found, the robot brakes
+    trajectory_xy_m: np.ndarray  # the chosen rollout, (steps, 2)
+
+
+_OUTSIDE_COST = 5.0  # per-point cost of a rollout point outside the corridor
+_RECOVERY_LOOKAHEAD_M = 1.0  # where a stopped robot turns to
+_RECOVERY_PROBE_M = 0.6  # a free direction lets the robot move this far straight
+
+
+def dynamic_window(state: RobotState, config: DwaConfig) -> tuple[float, float, float, float]:
+    """(v_min, v_max, omega_min, omega_max) reachable within one dt_s."""
+    dv = config.max_accel_mps2 * config.dt_s
+    dw = config.max_yaw_accel_radps2 * config.dt_s
+    v = min(max(state.speed_mps, config.min_speed_mps), config.max_speed_mps)
+    w = min(max(state.yaw_rate_radps, -config.max_yaw_rate_radps), config.max_yaw_rate_radps)
+    return (
+        max(config.min_speed_mps, v - dv),
+        min(config.max_speed_mps, v + dv),
+        max(-config.max_yaw_rate_radps, w - dw),
+        min(config.max_yaw_rate_radps, w + dw),
+    )
+
+
+def sample_window(state: RobotState, config: DwaConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Flat arrays of sampled (v, omega); always includes the current yaw rate clipped and 0."""
+    v_lo, v_hi, w_lo, w_hi = dynamic_window(state, config)
+    speeds = np.linspace(v_lo, v_hi, config.speed_samples)
+    yaw_rates = np.linspace(w_lo, w_hi, config.yaw_rate_samples)
+    if w_lo < 0 < w_hi:  # driving straight must be a candidate
+        yaw_rates = np.append(yaw_rates, 0.0)
+    v, w = np.meshgrid(speeds, yaw_rates, indexing="ij")
+    return v.ravel(), w.ravel()
+
+
+def predict_trajectories(
+    state: RobotState, speeds: np.ndarray, yaw_rates: np.ndarray, config: DwaConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rollouts (x, y, yaw), each (samples, steps), at constant (v, omega), Euler steps."""
+    t = np.arange(1, config.steps + 1) * config.dt_s
+    yaw = state.yaw_rad + yaw_rates[:, None] * t[None, :]
+    # The heading used on step k is the one at its start (yaw at t - dt).
+    yaw_start = yaw - yaw_rates[:, None] * config.dt_s
+    x = state.x_m + np.cumsum(speeds[:, None] * np.cos(yaw_start) * config.dt_s, axis=1)
+    y = state.y_m + np.cumsum(speeds[:, None] * np.sin(yaw_start) * config.dt_s, axis=1)
+    return x, y, yaw
+
+
+def braking_profile(
+    speed_mps: np.ndarray, yaw_rate_radps: np.ndarray, config: DwaConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """(v, omega) per step, (samples, steps), of braking as hard as the limits allow.
+
+    Speed falls by ``max_accel * dt`` and the yaw rate by ``max_yaw_accel * dt`` towards 0
+    per step; the first column is the first braking step. The fallback brake of
+    :func:`dwa_control` (and the navigator's stop) follow exactly this profile.
+    """
+    steps = int(math.ceil(config.max_speed_mps / (config.max_accel_mps2 * config.dt_s))) + 1
+    k = np.arange(1, steps + 1)[None, :]
+    v = np.maximum(
+        config.min_speed_mps, speed_mps[:, None] - config.max_accel_mps2 * config.dt_s * k
+    )
+    dw = config.max_yaw_accel_radps2 * config.dt_s * k
+    w = np.sign(yaw_rate_radps)[:, None] * np.maximum(0.0, np.abs(yaw_rate_radps)[:, None] - dw)
+    return v, w
+
+
+def predict_braking(
+    state: RobotState, speeds: np.ndarray, yaw_rates: np.ndarray, config: DwaConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (x, y), (samples, steps), of one step at (v, omega) and then braking."""
+    v_brake, w_brake = braking_profile(speeds, yaw_rates, config)
+    v = np.concatenate([speeds[:, None], v_brake], axis=1)
+    w = np.concatenate([yaw_rates[:, None], w_brake], axis=1)
+    dt = config.dt_s
+    yaw_start = state.yaw_rad + np.concatenate(
+        [np.zeros((len(speeds), 1)), np.cumsum(w[:, :-1] * dt, axis=1)], axis=1
+    )
+    x = state.x_m + np.cumsum(v * np.cos(yaw_start) * dt, axis=1)
+    y = state.y_m + np.cumsum(v * np.sin(yaw_start) * dt, axis=1)
+    return x, y
+
+
+def moving_obstacle_clearance(
+    x: np.ndarray, y: np.ndarray, obstacles: Sequence[Circle], config: DwaConfig
+) -> np.ndarray:
+    """Per rollout, the smallest gap [m] between the robot's and any obstacle's circle."""
+    if not obstacles:
+        return np.full(x.shape[0], np.inf)
+    ox = np.array([o.x_m for o in obstacles])
+    oy = np.array([o.y_m for o in obstacles])
+    ovx = np.array([o.vx_mps for o in obstacles])
+    ovy = np.array([o.vy_mps for o in obstacles])
+    radius = np.array([o.radius_m for o in obstacles])
+    t = np.arange(1, config.steps + 1) * config.dt_s
+    future_x = ox[None, :] + ovx[None, :] * t[:, None]  # (steps, obstacles)
+    future_y = oy[None, :] + ovy[None, :] * t[:, None]
+    gap = np.hypot(x[:, :, None] - future_x[None], y[:, :, None] - future_y[None])
+    gap -= radius[None, None, :] + config.robot_radius_m
+    return gap.min(axis=(1, 2))
+
+
+def dwa_control(
+    state: RobotState,
+    path_xy_m: np.ndarray,
+    corridor: Corridor | None,
+    obstacles: Sequence[Circle],
+    config: DwaConfig,
+) -> DwaCommand:
+    """One DWA step: the (v, omega) to apply now, following ``path_xy_m`` (N x 2, N >= 1)."""
+    speeds, yaw_rates = sample_window(state, config)
+    x, y, yaw = predict_trajectories(state, speeds, yaw_rates, config)
+    nearby = _nearby(state, obstacles, config.obstacle_range_m)
+    clearance = moving_obstacle_clearance(x, y, nearby, config)
+    admissible = clearance > config.safety_margin_m
+    if corridor is not None:
+        # Admissible (Fox et al.): after this step the robot can still brake to a stop inside
+        # the corridor, along exactly the profile the fallback brake uses.
+        bx, by = predict_braking(state, speeds, yaw_rates, config)
+        admissible &= ~corridor.blocked_at(bx, by).any(axis=1)
+        outside = corridor.blocked_at(x, y)
+        # Rollouts that stay inside the corridor are preferred; the others are only used
+        # when there is no such rollout (a tight corner), and cost for every point outside.
+        inside = admissible & ~outside.any(axis=1)
+        if inside.any():
+            admissible = inside
+        point_cost = np.where(outside, _OUTSIDE_COST, corridor.cost_at(x, y) - 1.0)
+        inflation = point_cost.mean(axis=1)
+    else:
+        inflation = np.zeros(x.shape[0])
+    if not admissible.any():
+        return brake_command(state, config)
+
+    target = lookahead_point(path_xy_m, (state.x_m, state.y_m), config.lookahead_m)
+    to_target = np.hypot(x[:, -1] - target[0], y[:, -1] - target[1])
+    # The heading term breaks the tie between rollouts that barely move (turning on the
+    # spot): without it a stopped robot can spin in place forever.
+    bearing = np.arctan2(target[1] - y[:, -1], target[0] - x[:, -1])
+    off_heading = np.abs(np.angle(np.exp(1j * (bearing - yaw[:, -1])))) / np.pi
+    to_path = distance_to_polyline(np.stack([x[:, -1], y[:, -1]], axis=1), path_xy_m)
+    slowness = (config.max_speed_mps - speeds) / config.max_speed_mps
+    closeness = np.clip(1.0 - clearance / config.obstacle_influence_m, 0.0, None)
+    # Near the end of the path, speed is not a virtue: the robot should stop on its goal.
+    remaining_m = math.hypot(path_xy_m[-1][0] - state.x_m, path_xy_m[-1][1] - state.y_m)
+    speed_weight = config.weight_speed * min(1.0, remaining_m / config.lookahead_m)
+    score = (
+        config.weight_target * to_target
+        + config.weight_heading * off_heading
+        + config.weight_path * to_path
+        + speed_weight * slowness
+        + config.weight_inflation * inflation
+        + config.weight_obstacle * closeness
+    )
+    score = np.where(admissible, score, np.inf)
+    best = int(np.argmin(score))
+    if speeds[best] <= 1e-9 and state.speed_mps <= config.max_accel_mps2 * config.dt_s:
+        # Stopped (e.g. facing the corridor's edge in a corner, where every rollout towards
+        # the look-ahead point leaves it): turn towards the free direction closest to the
+        # path ahead, so that moving forward becomes admissible again, instead of waiting
+        # (or spinning) forever.
+        near = lookahead_point(path_xy_m, (state.x_m, state.y_m), _RECOVERY_LOOKAHEAD_M)
+        heading = math.atan2(near[1] - state.y_m, near[0] - state.x_m)
+        if corridor is not None:
+            heading = _free_heading(corridor, state, heading)
+        # Turn as fast as the window allows (the rollouts' 2 s end headings would make a
+        # small turn look like none at all), then drive once a forward sample is admissible.
+        wanted_rate = float(np.angle(np.exp(1j * (heading - state.yaw_rad)))) / config.dt_s
+        turn = np.abs(yaw_rates - wanted_rate)
+        best = int(np.argmin(np.where(admissible, turn + slowness, np.inf)))
+    return DwaCommand(
+        float(speeds[best]),
+        float(yaw_rates[best]),
+        int(admissible.sum()),
+        np.stack([x[best], y[best]], axis=1),
+    )
+
+
+def _nearby(state: RobotState, obstacles: Sequence[Circle], range_m: float) -> list[Circle]:
+    return [
+        o
+        for o in obstacles
+        if math.hypot(o.x_m - state.x_m, o.y_m - state.y_m) - o.radius_m < range_m
+    ]
+
+
+def brake_command(state: RobotState, config: DwaConfig) -> DwaCommand:
+    """The first step of :func:`braking_profile`: what every admissible command relied on."""
+    speed = min(max(state.speed_mps, config.min_speed_mps), config.max_speed_mps)
+    yaw_rate = min(max(state.yaw_rate_radps, -config.max_yaw_rate_radps), config.max_yaw_rate_radps)
+    v, w = braking_profile(np.array([speed]), np.array([yaw_rate]), config)
+    return DwaCommand(float(v[0, 0]), float(w[0, 0]), 0, np.array([[state.x_m, state.y_m]]))
+
+
+def _free_heading(corridor: Corridor, state: RobotState, wanted_rad: float) -> float:
+    """The heading closest to ``wanted_rad`` along which a short straight move stays inside."""
+    headings = wanted_rad + np.linspace(-np.pi, np.pi, 72, endpoint=False)
+    # Probe from a millimetre on: a stopped robot's first step is tiny.
+    reach = np.concatenate([[0.001, 0.005], np.linspace(0.02, _RECOVERY_PROBE_M, 12)])
+    x = state.x_m + np.cos(headings)[:, None] * reach[None, :]
+    y = state.y_m + np.sin(headings)[:, None] * reach[None, :]
+    free = ~corridor.blocked_at(x, y).any(axis=1)
+    if not free.any():
+        return wanted_rad
+    off = np.abs(np.angle(np.exp(1j * (headings - wanted_rad))))
+    return float(headings[np.argmin(np.where(free, off, np.inf))])
+
+
+def lookahead_point(
+    path_xy_m: np.ndarray,
+    xy_m,
+    lookahead_m: float,
+    sharp_turn_rad: float = math.radians(60.0),
+    corner_reach_m: float = 0.75,
+) -> np.ndarray:
+    """The point ``lookahead_m`` along the path beyond the path point closest to ``xy_m``.
+
+    The look-ahead stops at a sharp corner of the path (turning more than
+    ``sharp_turn_rad``) until the robot is within ``corner_reach_m`` of it: aiming past a
+    corner makes the robot cut it, and where the corridor forbids that, circle in front of it.
+    """
+    path = np.asarray(path_xy_m, float)
+    if len(path) == 1:
+        return path[0]
+    point = np.asarray(xy_m, float)
+    start, along = _closest_on_polyline(path, point)
+    seg = np.diff(path, axis=0)
+    seg_len = np.hypot(seg[:, 0], seg[:, 1])
+    heading = np.arctan2(seg[:, 1], seg[:, 0])
+    remaining = lookahead_m + along * seg_len[start]
+    for i in range(start, len(seg)):
+        if remaining <= seg_len[i] or i == len(seg) - 1:
+            fraction = min(1.0, remaining / seg_len[i]) if seg_len[i] > 0 else 1.0
+            return path[i] + fraction * seg[i]
+        turn = abs(math.remainder(heading[i + 1] - heading[i], math.tau))
+        corner = path[i + 1]
+        if turn > sharp_turn_rad and math.dist(corner, point) > corner_reach_m:
+            return corner
+        remaining -= seg_len[i]
+    return path[-1]
+
+
+def _closest_on_polyline(path: np.ndarray, point: np.ndarray) -> tuple[int, float]:
+    """Segment index and fraction along it of the polyline point closest to ``point``."""
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    length_sq = np.maximum((ab**2).sum(axis=1), 1e-12)
+    fraction = np.clip(((point - a) * ab).sum(axis=1) / length_sq, 0.0, 1.0)
+    closest = a + fraction[:, None] * ab
+    i = int(np.argmin(((closest - point) ** 2).sum(axis=1)))
+    return i, float(fraction[i])
+
+
+def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Distance of each point (M x 2) to the polyline (N x 2)."""
+    if len(path) == 1:
+        return np.hypot(points[:, 0] - path[0, 0], points[:, 1] - path[0, 1])
+    a, b = path[:-1][None], path[1:][None]
+    ab = b - a
+    p = points[:, None, :]
+    fraction = np.clip(((p - a) * ab).sum(axis=2) / np.maximum((ab**2).sum(axis=2), 1e-12), 0, 1)
+    closest = a + fraction[..., None] * ab
+    return np.sqrt(((closest - p) ** 2).sum(axis=2)).min(axis=1)

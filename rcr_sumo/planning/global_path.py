@@ -1,0 +1,375 @@
+"""The global path: a cost map of the plan's regions, grid Dijkstra, line-of-sight smoothing.
+
+The robot's centre may use only the cells of the regions it is given (the *corridor*: the
+task plan's regions, and the neighbours the task lets it enter, see
+:func:`rcr_sumo.planning.task_plan.corridor_regions`); every other cell (other classes,
+buildings, void, regions the plan does not touch) is an obstacle. Cells closer to an
+obstacle than the robot's radius cost more (inflation), so the path keeps the robot's body
+inside its regions where they are wide enough, and still exists where they are not (a
+narrow sidewalk is walked, not declared impassable).
+
+The grid graph is 8-connected without corner cutting, built with numpy on the corridor's
+bounding window only, and searched with ``scipy.sparse.csgraph.dijkstra`` (C). A plan that
+must visit several regions in turn (``F(a & F b)``) becomes one Dijkstra leg per waypoint.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from rcr_sumo.errors import PlanningError
+from rcr_sumo.regions.growing import RegionMap
+from rcr_sumo.regions.transition_system import TransitionSystem
+
+_FORWARD_OFFSETS_8 = ((0, 1), (1, 0), (1, 1), (1, -1))
+
+
+@dataclass(frozen=True)
+class CostMapConfig:
+    """Inflation of the corridor's edges by the robot's size."""
+
+    robot_radius_m: float = 0.3
+    inflation_cost: float = 4.0  # extra cost factor of a cell whose clearance is zero
+    start_snap_m: float = 2.0  # a start just outside the corridor is moved onto it
+
+    def __post_init__(self) -> None:
+        if not (self.robot_radius_m > 0 and math.isfinite(self.robot_radius_m)):
+            raise PlanningError(f"robot_radius_m must be positive, got {self.robot_radius_m}")
+        if not (self.inflation_cost >= 0 and math.isfinite(self.inflation_cost)):
+            raise PlanningError(f"inflation_cost must be >= 0, got {self.inflation_cost}")
+        if self.start_snap_m < 0:
+            raise PlanningError(f"start_snap_m must be >= 0, got {self.start_snap_m}")
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """The cells the robot's centre may use, as a dense window of the map grid."""
+
+    row0: int  # the window's first map row and column
+    col0: int
+    allowed: np.ndarray  # bool (h, w)
+    cost: np.ndarray  # float (h, w): 1 in the open, more near obstacles, inf where blocked
+    resolution_m: float
+    origin_xy_m: tuple[float, float]
+
+    def window_cells(self, x_m, y_m):
+        """(row, col) window indices of points, and whether they are inside the window."""
+        x0, y0 = self.origin_xy_m
+        row = np.floor((np.asarray(y_m) - y0) / self.resolution_m).astype(np.int64)
+        col = np.floor((np.asarray(x_m) - x0) / self.resolution_m).astype(np.int64)
+        row -= self.row0
+        col -= self.col0
+        h, w = self.allowed.shape
+        inside = (row >= 0) & (row < h) & (col >= 0) & (col < w)
+        return np.where(inside, row, 0), np.where(inside, col, 0), inside
+
+    def blocked_at(self, x_m, y_m) -> np.ndarray:
+        """True where a point (arrays fine) is outside the corridor."""
+        row, col, inside = self.window_cells(x_m, y_m)
+        return ~(inside & self.allowed[row, col])
+
+    def cost_at(self, x_m, y_m) -> np.ndarray:
+        row, col, inside = self.window_cells(x_m, y_m)
+        return np.where(inside, self.cost[row, col], np.inf)
+
+
+@dataclass(frozen=True)
+class GlobalPath:
+    """A grid path in metres; ``found`` False with ``reason`` when there is none."""
+
+    found: bool
+    reason: str = ""
+    raw_xy_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # cell centres
+    smoothed_xy_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # shortcut
+    cost: float = float("inf")  # inflated length of the raw path
+    corridor: Corridor | None = None
+
+    @property
+    def length_m(self) -> float:
+        if len(self.smoothed_xy_m) < 2:
+            return 0.0
+        return float(np.sum(np.hypot(*np.diff(self.smoothed_xy_m, axis=0).T)))
+
+
+def build_corridor(
+    region_map: RegionMap,
+    region_indices,
+    config: CostMapConfig,
+    blocked_discs: Sequence[tuple[float, float, float]] = (),
+) -> Corridor:
+    """The corridor of the given regions: their cells, with inflated costs near the edges.
+
+    ``blocked_discs`` are (x, y, radius) [m] of standing obstacles; cells whose centre is
+    within radius + the robot's radius of one are taken out of the corridor.
+    """
+    smap = region_map.semantic_map
+    rows, cols = smap.shape
+    parts = [region_map.cells_of(i) for i in region_indices]
+    cells = np.concatenate(parts) if parts else np.zeros(0, np.int64)
+    if cells.size == 0:
+        raise PlanningError("a corridor needs at least one region with cells")
+    cell_rows, cell_cols = np.divmod(cells, cols)
+    row0, col0 = int(cell_rows.min()), int(cell_cols.min())
+    h, w = int(cell_rows.max()) - row0 + 1, int(cell_cols.max()) - col0 + 1
+    allowed = np.zeros((h, w), bool)
+    allowed[cell_rows - row0, cell_cols - col0] = True
+    x0, y0 = smap.origin_xy_m
+    for x_m, y_m, radius_m in blocked_discs:
+        _block_disc(
+            allowed,
+            row0,
+            col0,
+            smap.resolution_m,
+            (x0, y0),
+            x_m,
+            y_m,
+            radius_m + config.robot_radius_m,
+        )
+    cost = _inflated_cost(allowed, smap.resolution_m, config)
+    return Corridor(row0, col0, allowed, cost, smap.resolution_m, smap.origin_xy_m)
+
+
+def _block_disc(allowed, row0, col0, res, origin, x_m, y_m, radius_m) -> None:
+    """Clear the cells of ``allowed`` (a window at row0, col0) whose centre is in the disc."""
+    h, w = allowed.shape
+    c_lo = max(0, int(math.floor((x_m - radius_m - origin[0]) / res)) - col0)
+    c_hi = min(w, int(math.ceil((x_m + radius_m - origin[0]) / res)) - col0 + 1)
+    r_lo = max(0, int(math.floor((y_m - radius_m - origin[1]) / res)) - row0)
+    r_hi = min(h, int(math.ceil((y_m + radius_m - origin[1]) / res)) - row0 + 1)
+    if r_lo >= r_hi or c_lo >= c_hi:
+        return
+    xs = origin[0] + (np.arange(c_lo, c_hi) + col0 + 0.5) * res
+    ys = origin[1] + (np.arange(r_lo, r_hi) + row0 + 0.5) * res
+    inside = (xs[None, :] - x_m) ** 2 + (ys[:, None] - y_m) ** 2 < radius_m**2
+    allowed[r_lo:r_hi, c_lo:c_hi] &= ~inside
+
+
+def _inflated_cost(allowed: np.ndarray, resolution_m: float, config: CostMapConfig) -> np.ndarray:
+    """1 + inflation_cost * (1 - clearance / radius) within the robot radius of a blocked cell.
+
+    Clearance is from a cell's centre to the nearest blocked cell's edge; the window's
+    outside counts as blocked. Only the few offsets within the radius are scanned.
+    """
+    radius = config.robot_radius_m
+    reach_cells = int(math.ceil((radius + resolution_m / 2) / resolution_m))
+    pad = reach_cells
+    padded = np.zeros((allowed.shape[0] + 2 * pad, allowed.shape[1] + 2 * pad), bool)
+    padded[pad:-pad, pad:-pad] = allowed
+    clearance = np.full(allowed.shape, np.inf)
+    h, w = allowed.shape
+    for dr in range(-reach_cells, reach_cells + 1):
+        for dc in range(-reach_cells, reach_cells + 1):
+            if dr == 0 and dc == 0:
+                continue
+            edge_m = max(0.0, math.hypot(dr, dc) * resolution_m - resolution_m / 2)
+            if edge_m >= radius:
+                continue
+            blocked = ~padded[pad + dr : pad + dr + h, pad + dc : pad + dc + w]
+            clearance = np.where(blocked, np.minimum(clearance, edge_m), clearance)
+    penalty = config.inflation_cost * np.clip(1.0 - clearance / radius, 0.0, 1.0)
+    return np.where(allowed, 1.0 + penalty, np.inf)
+
+
+def plan_global_path(
+    ts: TransitionSystem,
+    waypoints: tuple[str, ...],
+    corridor_regions,
+    start_xy_m: tuple[float, float],
+    goal_xy_m: tuple[float, float] | None,
+    config: CostMapConfig = CostMapConfig(),
+    blocked_discs: Sequence[tuple[float, float, float]] = (),
+) -> GlobalPath:
+    """A path from ``start_xy_m`` through the ``waypoints`` regions in turn, in the corridor.
+
+    ``corridor_regions`` are region names (the plan's regions). The last leg ends at
+    ``goal_xy_m`` when that point lies in the last waypoint region, else at the cell of that
+    region nearest its centre; every other leg ends at the cheapest cell of its region.
+    """
+    region_map = ts.region_map
+    index_of = region_map.index_of_name
+    indices = [index_of[name] for name in corridor_regions]
+    corridor = build_corridor(region_map, indices, config, blocked_discs)
+    graph, local_of_window, window_of_local = _grid_graph(corridor)
+    source = _snap_into_corridor(corridor, local_of_window, start_xy_m, config.start_snap_m)
+    if source is None:
+        return GlobalPath(
+            False, f"start {start_xy_m} is not within the plan's regions", corridor=corridor
+        )
+    cols = region_map.semantic_map.shape[1]
+    legs, total_cost = [], 0.0
+    for position, name in enumerate(waypoints):
+        is_last = position == len(waypoints) - 1
+        targets = _leg_targets(region_map, corridor, local_of_window, index_of[name], cols)
+        if is_last:
+            targets = _final_targets(
+                corridor,
+                local_of_window,
+                window_of_local,
+                index_of[name],
+                goal_xy_m,
+                targets,
+                region_map,
+            )
+        distance, predecessors = dijkstra(
+            graph, directed=False, indices=source, return_predecessors=True
+        )
+        reachable = targets[np.isfinite(distance[targets])]
+        if reachable.size == 0:
+            return GlobalPath(
+                False, f"region {name} cannot be reached on the grid", corridor=corridor
+            )
+        target = int(reachable[np.argmin(distance[reachable])])
+        total_cost += float(distance[target])
+        legs.append(_unwind_local(predecessors, source, target))
+        source = target
+    local_path = (
+        np.concatenate([legs[0]] + [leg[1:] for leg in legs[1:]]) if legs else np.array([source])
+    )
+    window_rc = window_of_local[local_path]
+    raw_xy = _window_to_xy(corridor, window_rc)
+    smoothed = _shortcut(corridor, raw_xy, corridor.cost[window_rc[:, 0], window_rc[:, 1]])
+    return GlobalPath(
+        True, raw_xy_m=raw_xy, smoothed_xy_m=smoothed, cost=total_cost, corridor=corridor
+    )
+
+
+def _grid_graph(corridor: Corridor):
+    """The 8-connected graph of the corridor's cells as a CSR matrix (local cell indices).
+
+    A diagonal step is allowed only if both cells beside it are in the corridor too: a
+    robot cannot slip between two blocked cells through their shared corner.
+    """
+    allowed = corridor.allowed
+    h, w = allowed.shape
+    window_rc = np.argwhere(allowed)
+    local_of_window = np.full(allowed.shape, -1, np.int64)
+    local_of_window[window_rc[:, 0], window_rc[:, 1]] = np.arange(len(window_rc))
+    sources, targets, weights = [], [], []
+    res = corridor.resolution_m
+    for dr, dc in _FORWARD_OFFSETS_8:
+        r2, c2 = window_rc[:, 0] + dr, window_rc[:, 1] + dc
+        ok = (r2 < h) & (c2 >= 0) & (c2 < w)
+        a = np.flatnonzero(ok)
+        b = local_of_window[r2[ok], c2[ok]]
+        keep = b >= 0
+        if dr and dc:  # diagonal: both side cells must be free (no corner cutting)
+            rows, cols = window_rc[ok, 0], window_rc[ok, 1]
+            keep &= (local_of_window[rows + dr, cols] >= 0) & (
+                local_of_window[rows, cols + dc] >= 0
+            )
+        a, b = a[keep], b[keep]
+        step_m = res * math.hypot(dr, dc)
+        cost_a = corridor.cost[window_rc[a, 0], window_rc[a, 1]]
+        cost_b = corridor.cost[window_rc[b, 0], window_rc[b, 1]]
+        sources.append(a)
+        targets.append(b)
+        weights.append(step_m * (cost_a + cost_b) / 2)
+    n = len(window_rc)
+    graph = coo_matrix(
+        (np.concatenate(weights), (np.concatenate(sources), np.concatenate(targets))), shape=(n, n)
+    ).tocsr()
+    return graph, local_of_window, window_rc
+
+
+def _snap_into_corridor(corridor, local_of_window, xy_m, snap_m) -> int | None:
+    row, col, inside = corridor.window_cells(xy_m[0], xy_m[1])
+    if bool(inside) and local_of_window[row, col] >= 0:
+        return int(local_of_window[row, col])
+    window_rc = np.argwhere(local_of_window >= 0)
+    x, y = _window_to_xy(corridor, window_rc).T
+    distance_sq = (x - xy_m[0]) ** 2 + (y - xy_m[1]) ** 2
+    best = int(np.argmin(distance_sq))
+    if distance_sq[best] > snap_m**2:
+        return None
+    return int(local_of_window[window_rc[best, 0], window_rc[best, 1]])
+
+
+def _leg_targets(region_map, corridor, local_of_window, region_index, cols) -> np.ndarray:
+    cell_rows, cell_cols = np.divmod(region_map.cells_of(region_index), cols)
+    return local_of_window[cell_rows - corridor.row0, cell_cols - corridor.col0]
+
+
+def _final_targets(
+    corridor, local_of_window, window_of_local, region_index, goal_xy_m, targets, region_map
+):
+    """The goal cell if the goal is in the final region, else its cell nearest the goal/centre."""
+    if goal_xy_m is not None:
+        row, col, inside = corridor.window_cells(goal_xy_m[0], goal_xy_m[1])
+        cell = int(local_of_window[row, col]) if bool(inside) else -1
+        if cell >= 0 and np.any(targets == cell):
+            return np.array([cell])
+        anchor = goal_xy_m
+    else:
+        anchor = region_map.regions[region_index].centre_xy_m
+    x, y = _window_to_xy(corridor, window_of_local[targets]).T
+    return np.array([targets[int(np.argmin((x - anchor[0]) ** 2 + (y - anchor[1]) ** 2))]])
+
+
+def _unwind_local(predecessors: np.ndarray, source: int, target: int) -> np.ndarray:
+    path = [target]
+    while path[-1] != source:
+        path.append(int(predecessors[path[-1]]))
+    return np.array(path[::-1], np.int64)
+
+
+def _window_to_xy(corridor: Corridor, window_rc: np.ndarray) -> np.ndarray:
+    x0, y0 = corridor.origin_xy_m
+    res = corridor.resolution_m
+    x = x0 + (window_rc[:, 1] + corridor.col0 + 0.5) * res
+    y = y0 + (window_rc[:, 0] + corridor.row0 + 0.5) * res
+    return np.stack([x, y], axis=1)
+
+
+def _corners(xy: np.ndarray) -> np.ndarray:
+    """Indices of the raw path's turning points (and ends)."""
+    if len(xy) <= 2:
+        return np.arange(len(xy))
+    step = np.diff(xy, axis=0)
+    turn = np.any(np.abs(step[1:] - step[:-1]) > 1e-9, axis=1)
+    return np.concatenate([[0], np.flatnonzero(turn) + 1, [len(xy) - 1]])
+
+
+def _shortcut(corridor: Corridor, raw_xy: np.ndarray, raw_cost: np.ndarray) -> np.ndarray:
+    """Greedy line-of-sight shortcutting over the raw path's corners.
+
+    From each kept point, jump to the farthest of the next ``_SHORTCUT_WINDOW`` corners it
+    can see. A shortcut counts as seen only if every cell it crosses is in the corridor and
+    no costlier than the costliest raw cell it replaces, so it never cuts closer to an
+    obstacle than the raw path did. All candidates of one jump are tested in one numpy pass.
+    """
+    corners = _corners(raw_xy)
+    kept = [0]
+    i = 0
+    while i < len(corners) - 1:
+        candidates = np.arange(i + 1, min(len(corners), i + 1 + _SHORTCUT_WINDOW))
+        visible = _visible_from(corridor, raw_xy, raw_cost, corners, i, candidates)
+        i = int(candidates[np.flatnonzero(visible)[-1]]) if visible.any() else i + 1
+        kept.append(i)
+    return raw_xy[corners[kept]]
+
+
+_SHORTCUT_WINDOW = 48
+
+
+def _visible_from(corridor, raw_xy, raw_cost, corners, i, candidates) -> np.ndarray:
+    """Which candidate corners the straight line from corner ``i`` reaches acceptably."""
+    a = raw_xy[corners[i]]
+    ends = raw_xy[corners[candidates]]
+    lengths = np.hypot(ends[:, 0] - a[0], ends[:, 1] - a[1])
+    counts = np.maximum(2, np.ceil(lengths / (corridor.resolution_m / 3)).astype(np.int64) + 1)
+    owner = np.repeat(np.arange(len(candidates)), counts)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    t = (np.arange(owner.size) - starts[owner]) / (counts[owner] - 1)
+    x = a[0] + t * (ends[owner, 0] - a[0])
+    y = a[1] + t * (ends[owner, 1] - a[1])
+    worst = np.maximum.reduceat(corridor.cost_at(x, y), starts)
+    # The costliest raw cell between corner i and each candidate.
+    stretch = np.maximum.accumulate(raw_cost[corners[i] : corners[candidates[-1]] + 1])
+    allowed = stretch[corners[candidates] - corners[i]]
+    return worst <= allowed + 1e-9

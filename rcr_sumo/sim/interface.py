@@ -1,0 +1,105 @@
+"""What a world offers the navigator: the one boundary between planning and a simulator.
+
+The navigator sees the world only through :class:`World`: the agent's pose and speed, the
+clock, the moving obstacles near it, the ground truth its semantic sensor reads, and a way to
+apply a velocity command and advance time. The pure-Python kinematic world
+(:mod:`rcr_sumo.sim.kinematic`) implements it for tests; the SUMO bridge will implement it
+with libsumo, and nothing above this floor will know the difference.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+from rcr_sumo.maps.semantic_map import SemanticMap
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Position [m] in the map's x/y frame and heading [rad], counter-clockwise from +x."""
+
+    x_m: float
+    y_m: float
+    yaw_rad: float
+
+
+@dataclass(frozen=True)
+class MovingObstacle:
+    """A vehicle, pedestrian or other mover as seen now.
+
+    Either a circle (``radius_m``) or an oriented box (``length_m`` x ``width_m``, centred on
+    (x, y), long side along ``heading_rad``). Velocity is its ground velocity [m/s].
+    """
+
+    obstacle_id: str
+    x_m: float
+    y_m: float
+    vx_mps: float
+    vy_mps: float
+    heading_rad: float = 0.0
+    length_m: float = 0.0
+    width_m: float = 0.0
+    radius_m: float = 0.0
+
+    @property
+    def speed_mps(self) -> float:
+        return math.hypot(self.vx_mps, self.vy_mps)
+
+    def covering_circles(self) -> list[tuple[float, float, float]]:
+        """(x, y, r) circles whose union covers the obstacle (one for a circle)."""
+        if self.length_m <= 0 or self.width_m <= 0:
+            return [(self.x_m, self.y_m, self.radius_m)]
+        count = max(1, math.ceil(self.length_m / self.width_m))
+        piece_m = self.length_m / count
+        radius = math.hypot(piece_m / 2, self.width_m / 2)
+        ux, uy = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        offsets = [(-self.length_m / 2 + piece_m * (i + 0.5)) for i in range(count)]
+        return [(self.x_m + ux * o, self.y_m + uy * o, radius) for o in offsets]
+
+
+@dataclass(frozen=True)
+class PedestrianSignal:
+    """The pedestrian light of the crossing ahead (filled in by the SUMO bridge later)."""
+
+    crossing_id: str
+    green: bool
+    distance_m: float
+
+
+@runtime_checkable
+class World(Protocol):
+    """A simulated world with one agent in it."""
+
+    @property
+    def ground_map(self) -> SemanticMap:
+        """The true semantic map; only the agent's sensor reads it."""
+        ...
+
+    @property
+    def time_s(self) -> float: ...
+
+    def agent_pose(self) -> Pose: ...
+
+    def agent_speed_mps(self) -> float:
+        """Current forward speed [m/s]."""
+        ...
+
+    def agent_yaw_rate_radps(self) -> float: ...
+
+    def apply_command(self, speed_mps: float, yaw_rate_radps: float) -> None:
+        """Velocities for the agent until the next command."""
+        ...
+
+    def step(self) -> None:
+        """Advance time by one simulation step."""
+        ...
+
+    def nearby_obstacles(self, range_m: float) -> list[MovingObstacle]:
+        """Moving obstacles whose centre is within ``range_m`` of the agent."""
+        ...
+
+    def pedestrian_signal_ahead(self) -> PedestrianSignal | None:
+        """The crossing light ahead, or None (none near, or the world has no signals)."""
+        ...

@@ -1,0 +1,102 @@
+"""The global path: corridor, inflation, scipy Dijkstra, smoothing."""
+
+import numpy as np
+import pytest
+
+from rcr_sumo.errors import PlanningError
+from rcr_sumo.ltl import parse, to_buchi
+from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.planning.global_path import CostMapConfig, build_corridor, plan_global_path
+from rcr_sumo.planning.task_plan import plan_task
+from rcr_sumo.regions.growing import grow_regions
+from rcr_sumo.regions.transition_system import build_transition_system
+from tests.sim.towns import street_town
+
+
+def _plan_and_path(task, start, goal):
+    ts = build_transition_system(grow_regions(street_town()), goal_xy_m=goal)
+    plan = plan_task(ts, to_buchi(parse(task)), ts.region_at(*start))
+    assert plan.found, plan.reason
+    path = plan_global_path(ts, plan.waypoints, plan.all_regions, start, goal)
+    return ts, plan, path
+
+
+def _labels_along(smap, xy, step_m=0.05):
+    """Labels under a polyline, sampled finely."""
+    points = []
+    for a, b in zip(xy[:-1], xy[1:], strict=True):
+        n = max(2, int(np.hypot(*(b - a)) / step_m) + 1)
+        t = np.linspace(0, 1, n)[:, None]
+        points.append(a + t * (b - a))
+    points = np.concatenate(points)
+    return set(smap.label_at(points[:, 0], points[:, 1]).tolist())
+
+
+def test_sidewalk_path_stays_on_sidewalk_and_reaches_the_goal():
+    ts, _, path = _plan_and_path(
+        "F goal & G(!road & !crosswalk & !grass)", (5.0, 16.5), (55.0, 16.5)
+    )
+    assert path.found
+    smap = ts.region_map.semantic_map
+    assert _labels_along(smap, path.raw_xy_m) == {Label.SIDEWALK}
+    assert _labels_along(smap, path.smoothed_xy_m) == {Label.SIDEWALK}
+    assert np.allclose(path.smoothed_xy_m[-1], path.raw_xy_m[-1])
+    assert np.hypot(*(path.raw_xy_m[-1] - (55.0, 16.5))) <= 0.5
+    assert len(path.smoothed_xy_m) < len(path.raw_xy_m)  # shortcutting did something
+    assert path.length_m == pytest.approx(50.0, abs=1.0)
+
+
+def test_raw_path_is_eight_connected():
+    _, _, path = _plan_and_path("F goal & G(!road & !grass)", (5.0, 16.5), (55.0, 25.5))
+    steps = np.hypot(*np.diff(path.raw_xy_m, axis=0).T)
+    assert np.all(steps <= 0.5 * np.sqrt(2) + 1e-9)
+
+
+def test_crossing_path_uses_the_crosswalk_not_the_road():
+    ts, _, path = _plan_and_path("F goal & G(!road & !grass)", (5.0, 16.5), (55.0, 25.5))
+    labels = _labels_along(ts.region_map.semantic_map, path.smoothed_xy_m)
+    assert Label.CROSSWALK in labels
+    assert Label.ROAD not in labels and Label.GRASS not in labels
+
+
+def test_sequence_plan_path_passes_its_waypoints_in_order():
+    ts = build_transition_system(grow_regions(street_town()), goal_xy_m=(5.0, 25.5))
+    crosswalk = next(r for r in ts.region_map.regions if r.label is Label.CROSSWALK)
+    plan = plan_task(
+        ts, to_buchi(parse(f"F({crosswalk.name} & F goal) & G !road")), ts.region_at(5, 16.5)
+    )
+    path = plan_global_path(ts, plan.waypoints, plan.all_regions, (5.0, 16.5), (5.0, 25.5))
+    assert path.found
+    on_crosswalk = ts.region_map.semantic_map.label_at(*path.raw_xy_m.T) == Label.CROSSWALK
+    assert on_crosswalk.any()
+
+
+def test_inflation_keeps_the_path_off_the_edges_where_there_is_room():
+    labels = np.full((40, 80), Label.BUILDING, np.uint8)
+    labels[5:35, :] = Label.SIDEWALK  # a 15 m wide strip
+    ts = build_transition_system(
+        grow_regions(SemanticMap(labels, 0.5, (0.0, 0.0))), goal_xy_m=(38.0, 2.9)
+    )
+    start = (1.0, 2.9)  # right at the southern edge
+    plan = plan_task(ts, to_buchi(parse("F goal")), ts.region_at(*start))
+    config = CostMapConfig(robot_radius_m=0.6)
+    path = plan_global_path(ts, plan.waypoints, plan.all_regions, start, (38.0, 2.9), config)
+    middle = path.raw_xy_m[len(path.raw_xy_m) // 2]
+    assert middle[1] >= 2.5 + 0.6  # at least a radius away from the building edge at y = 2.5
+    corridor = path.corridor
+    assert corridor.cost_at(20.0, 2.75) > corridor.cost_at(20.0, 8.0) == 1.0
+    assert corridor.blocked_at(20.0, 1.0) and not corridor.blocked_at(20.0, 8.0)
+
+
+def test_start_far_outside_the_corridor_is_no_path():
+    ts = build_transition_system(grow_regions(street_town()), goal_xy_m=(55.0, 16.5))
+    plan = plan_task(ts, to_buchi(parse("F goal & G !road")), ts.region_at(5.0, 16.5))
+    path = plan_global_path(ts, plan.waypoints, plan.all_regions, (5.0, 35.0), (55.0, 16.5))
+    assert not path.found and "not within" in path.reason
+
+
+def test_config_and_empty_corridor_are_validated():
+    with pytest.raises(PlanningError):
+        CostMapConfig(robot_radius_m=0.0)
+    with pytest.raises(PlanningError):
+        build_corridor(grow_regions(street_town()), [], CostMapConfig())
