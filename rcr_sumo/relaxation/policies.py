@@ -14,6 +14,16 @@ The candidates are the regions the agent knows of whose class the task constrain
 proposition occurring negatively in the original task, e.g. ``road`` in ``G !road``), not
 yet relaxed. A relaxed region stays relaxed for the episode. Each decision is kept, with the
 trigger's distances and every candidate's scores, for the logs.
+
+Which candidate: the paper relaxes the best-scoring one and plans "a new task plan that
+passes through the relaxed constraint region". When there is no plan at all, that is what
+happens here: the best one is relaxed (getting anywhere may take two relaxations, one
+crossing and then the next). When there is a plan but a long one, a relaxation that does not shorten
+it would be a violation for nothing, so the best ``trial_candidates`` are tried in rank
+order and the first that shortens the walk by ``min_gain_m`` is relaxed; if none does, the
+detour stands. Candidates found useless are not tried again until the agent has moved a few
+metres, its map has grown, or the relaxed set has changed. ``random`` relaxes a random
+candidate either way (the baseline).
 """
 
 from __future__ import annotations
@@ -24,7 +34,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rcr_sumo.ltl import Formula
+from rcr_sumo.ltl import Formula, to_buchi
+from rcr_sumo.planning.global_path import CostMapConfig
+from rcr_sumo.planning.route import plan_route
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.relaxation.rewrite import drop_constraints, negative_occurrences, relax_region
 from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate, manhattan_m, score_candidates
@@ -33,6 +45,9 @@ from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate, manhattan_m, 
 # not a region class and is never relaxed.
 RELAXABLE_CLASSES = ("crosswalk", "grass", "road", "sidewalk")
 CANDIDATES_KEPT_IN_LOG = 25  # the best ones; a town can have thousands of candidates
+# A candidate found useless is not tried again while the agent stays within one cell of
+# this size (and its map and the relaxed set stay the same): from elsewhere it may help.
+USEFULNESS_CELL_M = 5.0
 
 
 @dataclass(frozen=True)
@@ -101,11 +116,16 @@ class RelaxationPolicy:
     config: RelaxationConfig
     original_task: Formula
     map_size_m: float
+    cost_map: CostMapConfig = field(default_factory=CostMapConfig)  # the navigator's
+    trial_candidates: int = 5
+    min_gain_m: float = 1.0
     decisions: list[RelaxationDecision] = field(default_factory=list)
     relaxed: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self._rng = np.random.default_rng(self.config.seed)
+        self._useless: set[str] = set()  # tried, did not shorten the walk
+        self._useless_situation: tuple = ()
         self._classes = constrained_classes(self.original_task)
         self._weight = (
             self.config.weight_for_map(self.map_size_m) if self.config.uses_scores else 0.0
@@ -144,6 +164,10 @@ class RelaxationPolicy:
         if not candidates:
             return None
         chosen, considered = self._choose(candidates, context.goal_xy_m)
+        if not math.isinf(d_robot) and self.config.method != "random":
+            chosen = self._first_that_shortens(context, considered, d_robot)
+            if chosen is None:
+                return None
         relaxed_task = relax_region(context.task, chosen.region, chosen.label)
         self.relaxed.append(chosen.region)
         self.decisions.append(
@@ -161,6 +185,39 @@ class RelaxationPolicy:
             )
         )
         return relaxed_task
+
+    def _first_that_shortens(self, context, ranked, d_robot_m: float) -> Candidate | None:
+        """The best-ranked of the top candidates whose relaxation shortens the walk."""
+        # Usefulness depends on where the agent is, what it knows and what is relaxed.
+        situation = (
+            round(context.agent_xy_m[0] / USEFULNESS_CELL_M),
+            round(context.agent_xy_m[1] / USEFULNESS_CELL_M),
+            len(context.transition_system.region_map.regions),
+            len(self.relaxed),
+        )
+        if situation != self._useless_situation:
+            self._useless, self._useless_situation = set(), situation
+        tried = 0
+        for scored in ranked:
+            candidate = scored.candidate
+            if candidate.region in self._useless:
+                continue
+            if tried == self.trial_candidates:
+                break
+            tried += 1
+            task = relax_region(context.task, candidate.region, candidate.label)
+            _, path = plan_route(
+                context.transition_system,
+                to_buchi(task),
+                context.start_region,
+                context.agent_xy_m,
+                context.goal_xy_m,
+                self.cost_map,
+            )
+            if path is not None and path.found and path.length_m < d_robot_m - self.min_gain_m:
+                return candidate
+            self._useless.add(candidate.region)
+        return None
 
     def _candidates(self, ts) -> Iterable[Candidate]:
         done = set(self.relaxed)

@@ -1,0 +1,415 @@
+"""One navigation episode in SUMO traffic: scenario in, result (and a log) out.
+
+:func:`run_episode` runs in the calling process; :func:`run_episode_isolated` runs it in a
+worker process of its own, so that a crash inside SUMO (libsumo segfaults take the whole
+process with them) becomes a failed episode with its reason instead of a dead batch.
+
+An episode ends when the goal is reached, a vehicle hits the agent, planning finds no way
+(the task cannot be satisfied even after relaxing), or the scenario's time limit passes.
+What the agent walked is measured on the ground-truth map: metres per label (road,
+crosswalk, grass, sidewalk), plus the safety record from the agent's own footprint check
+every step.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from rcr_sumo import __version__
+from rcr_sumo.errors import RcrError
+from rcr_sumo.ltl import parse
+from rcr_sumo.maps.nets import NetFiles
+from rcr_sumo.maps.rasterise import cached_semantic_map, source_digest
+from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
+from rcr_sumo.planning.global_path import CostMapConfig
+from rcr_sumo.recording.mcap_log import EpisodeRecorder
+from rcr_sumo.regions.growing import split_instances
+from rcr_sumo.relaxation.policies import RelaxationPolicy
+from rcr_sumo.scenario import Scenario, load_scenario
+from rcr_sumo.sim.interface import Pose
+from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
+from rcr_sumo.sim.traffic import TrafficFiles, random_traffic
+from rcr_sumo.sim.worker import run_in_worker
+
+LABELS_MEASURED = ("road", "crosswalk", "grass", "sidewalk")
+NEAR_MISS_MARGIN_M = 1.0
+VEHICLES_EVERY_STEPS = 2  # vehicles are logged at half the step rate: most of a log's bytes
+
+
+@dataclass(frozen=True)
+class EpisodeRequest:
+    """Which episode to run: a scenario file, the episode number, optional overrides."""
+
+    scenario_path: str
+    episode: int = 0
+    output_dir: str | None = None  # default: the scenario's output folder
+    method: str | None = None  # default: the scenario's relaxation method
+    record: bool = True
+    picture: bool = True
+
+
+@dataclass(frozen=True)
+class EpisodeOutcome:
+    """The result of one episode (picklable, so it crosses process boundaries)."""
+
+    episode_id: str
+    scenario: str
+    map: str
+    method: str
+    episode: int
+    seed: int
+    success: bool
+    reason: str
+    time_s: float = 0.0
+    steps: int = 0
+    path_length_m: float = 0.0
+    distance_m: dict = field(default_factory=lambda: dict.fromkeys(LABELS_MEASURED, 0.0))
+    relaxations: int = 0
+    relaxed_regions: tuple[str, ...] = ()
+    collisions: int = 0
+    near_misses: int = 0
+    min_vehicle_distance_m: float | None = None
+    start_xy_m: tuple[float, float] | None = None
+    goal_xy_m: tuple[float, float] | None = None
+    wall_s: float = 0.0
+    log_path: str | None = None
+    picture_path: str | None = None
+    crashed: bool = False  # the worker died (SUMO crash, killed, time-out)
+
+    @property
+    def violation_m(self) -> float:
+        """Metres walked where the sidewalks-only task forbids: road + crosswalk + grass."""
+        return sum(self.distance_m[label] for label in ("road", "crosswalk", "grass"))
+
+    def log_record(self) -> dict:
+        """The result as the log's rcr_sumo.EpisodeResult message wants it."""
+        record = asdict(self)
+        for key in ("log_path", "picture_path", "relaxed_regions", "start_xy_m", "goal_xy_m"):
+            record.pop(key)
+        record["relaxed_regions"] = ",".join(self.relaxed_regions)
+        return record
+
+
+ProgressCallback = Callable[[float, float, int, str], None]  # time_s, to_goal_m, relaxations
+
+
+def episode_id(scenario: Scenario, method: str, episode: int) -> str:
+    return f"{scenario.name}-{method}-{episode:04d}"
+
+
+def cached_instances(net_files: NetFiles, semantic: SemanticMap) -> SemanticMap:
+    """``split_instances`` of the net's map, cached next to its raster (seconds on a town)."""
+    path = net_files.folder / f"{net_files.name}.instances-{semantic.resolution_m:g}m.npz"
+    digest = source_digest(net_files)
+    if path.is_file():
+        try:
+            cached = SemanticMap.load(path)
+            if cached.metadata.get("source_digest") == digest and cached.shape == semantic.shape:
+                return cached
+        except RcrError:
+            pass  # stale or unreadable: split again
+    instances = split_instances(semantic)
+    instances = replace(instances, metadata={**instances.metadata, "source_digest": digest})
+    instances.save(path)
+    return instances
+
+
+def prepare_traffic(scenario: Scenario, output_dir: Path) -> TrafficFiles:
+    if scenario.traffic.random is not None:
+        return random_traffic(
+            scenario.net.net_path, output_dir / "traffic", scenario.traffic.random
+        )
+    return scenario.traffic.files or TrafficFiles()
+
+
+def run_episode(
+    request: EpisodeRequest, progress: ProgressCallback | None = None
+) -> EpisodeOutcome:
+    """Run one episode here, in this process (see :func:`run_episode_isolated`)."""
+    started = time.perf_counter()
+    scenario = load_scenario(request.scenario_path)
+    method = request.method or scenario.relaxation.method
+    relaxation = replace(scenario.relaxation, method=method)
+    output_dir = Path(request.output_dir) if request.output_dir else scenario.output_dir
+    output_dir.mkdir(parents=True, exist_ok=True)
+    ident = episode_id(scenario, method, request.episode)
+
+    semantic = cached_semantic_map(scenario.net, scenario.resolution_m)
+    scenario.check_against(semantic)
+    instances = cached_instances(scenario.net, semantic)
+    start_xy, goal_xy = scenario.endpoints(semantic, request.episode)
+    traffic = prepare_traffic(scenario, output_dir)
+    policy = RelaxationPolicy(relaxation, parse(scenario.task), max(semantic.size_m))
+    robot = scenario.robot
+    config = NavigatorConfig(
+        dwa=robot,
+        cost_map=CostMapConfig(robot_radius_m=robot.robot_radius_m),
+        sensor=scenario.sensor,
+    )
+    sumo = SumoConfig(
+        step_length_s=scenario.step_length_s,
+        seed=scenario.seed,
+        agent_radius_m=robot.robot_radius_m,
+    )
+    start = Pose(*start_xy, math.atan2(goal_xy[1] - start_xy[1], goal_xy[0] - start_xy[0]))
+    meta = {
+        "episode_id": ident,
+        "map": scenario.net.name,
+        "method": method,
+        "seed": scenario.seed,
+        "episode": request.episode,
+        "scenario": scenario.name,
+        "start_xy_m": list(start_xy),
+        "goal_xy_m": list(goal_xy),
+    }
+    log_path = output_dir / f"{ident}.mcap" if request.record else None
+    base = EpisodeOutcome(
+        ident,
+        scenario.name,
+        scenario.net.name,
+        method,
+        request.episode,
+        scenario.seed,
+        False,
+        "",
+        start_xy_m=start_xy,
+        goal_xy_m=goal_xy,
+    )
+    recorder = EpisodeRecorder(log_path, _scenario_metadata(scenario), meta) if log_path else None
+    try:
+        with SumoWorld(
+            scenario.net.net_path, traffic, semantic, start, sumo, cache_dir=output_dir / "sumo"
+        ) as world:
+            navigator = Navigator(
+                world, policy.initial_task(), goal_xy, config, policy, ground_instances=instances
+            )
+            loop = _EpisodeLoop(world, navigator, policy, semantic, recorder, goal_xy)
+            outcome = loop.run(scenario.time_limit_s, progress)
+        outcome = replace(
+            base,
+            **outcome,
+            wall_s=time.perf_counter() - started,
+            log_path=str(log_path) if log_path else None,
+        )
+        if recorder is not None:
+            recorder.result(outcome.time_s, outcome.log_record())
+    finally:
+        if recorder is not None:
+            recorder.close()
+    if request.picture:
+        from rcr_sumo.evaluation.picture import draw_episode
+
+        picture = output_dir / f"{ident}.png"
+        draw_episode(
+            semantic,
+            loop.trace_xy_m,
+            loop.relaxed_cells_xy_m(),
+            loop.close_calls_xy_m,
+            start_xy,
+            goal_xy,
+            picture,
+            title=f"{ident}: {outcome.reason}",
+        )
+        outcome = replace(outcome, picture_path=str(picture))
+    return outcome
+
+
+def _scenario_metadata(scenario: Scenario) -> dict:
+    return {
+        "format": 1,
+        "name": scenario.name,
+        "file": str(scenario.path),
+        "rcr_sumo_version": __version__,
+        "content": dict(scenario.raw),
+    }
+
+
+class _EpisodeLoop:
+    """Steps the navigator in the world and keeps the episode's books."""
+
+    def __init__(self, world, navigator, policy, semantic, recorder, goal_xy):
+        self.world, self.navigator, self.policy = world, navigator, policy
+        self.semantic, self.recorder, self.goal_xy = semantic, recorder, goal_xy
+        self.distance_m = dict.fromkeys(LABELS_MEASURED, 0.0)
+        self.trace_xy_m: list[tuple[float, float]] = []
+        self.close_calls_xy_m: list[tuple[float, float]] = []
+        self.collisions = 0
+        self.near_misses = 0
+        self.min_vehicle_distance_m = math.inf
+        self._near_ids: set[str] = set()
+        self._decisions_logged = 0
+        self._task_logged = None
+
+    def run(self, time_limit_s: float, progress: ProgressCallback | None) -> dict:
+        world, navigator = self.world, self.navigator
+        dt_s = world.dt_s
+        max_steps = int(math.ceil(time_limit_s / dt_s))
+        pose = world.agent_pose()
+        self.trace_xy_m.append((pose.x_m, pose.y_m))
+        if self.recorder is not None:
+            self.recorder.semantic_map(0.0, self.semantic)
+        reason, success, steps = f"time limit {time_limit_s:g} s", False, max_steps
+        next_progress_s = 0.0
+        for step in range(max_steps):
+            report = navigator.step()
+            pose = world.agent_pose()
+            self._account(pose, step, report)
+            if report.status is NavigationStatus.REACHED:
+                reason, success, steps = "goal reached", True, step + 1
+                break
+            if report.status in (NavigationStatus.NO_PLAN, NavigationStatus.VIOLATED):
+                reason, steps = f"{report.status.value}: {report.reason}", step + 1
+                break
+            if self.collisions:
+                reason, steps = "collision with a vehicle", step + 1
+                break
+            if progress is not None and world.time_s >= next_progress_s:
+                progress(world.time_s, self._to_goal_m(pose), len(self.policy.decisions), "")
+                next_progress_s += 1.0
+        if progress is not None:
+            progress(world.time_s, self._to_goal_m(pose), len(self.policy.decisions), reason)
+        return {
+            "success": success,
+            "reason": reason,
+            "time_s": world.time_s,
+            "steps": steps,
+            "path_length_m": sum(self.distance_m.values()),
+            "distance_m": dict(self.distance_m),
+            "relaxations": len(self.policy.decisions),
+            "relaxed_regions": tuple(self.policy.relaxed),
+            "collisions": self.collisions,
+            "near_misses": self.near_misses,
+            "min_vehicle_distance_m": None
+            if math.isinf(self.min_vehicle_distance_m)
+            else self.min_vehicle_distance_m,
+        }
+
+    def _to_goal_m(self, pose) -> float:
+        return math.hypot(pose.x_m - self.goal_xy[0], pose.y_m - self.goal_xy[1])
+
+    def _account(self, pose, step: int, report) -> None:
+        last = self.trace_xy_m[-1]
+        moved_m = math.hypot(pose.x_m - last[0], pose.y_m - last[1])
+        label = Label(int(self.semantic.label_at(pose.x_m, pose.y_m)))
+        if label.key in self.distance_m:
+            self.distance_m[label.key] += moved_m
+        self.trace_xy_m.append((pose.x_m, pose.y_m))
+        safety = self.world.safety_report(NEAR_MISS_MARGIN_M)
+        self.min_vehicle_distance_m = min(self.min_vehicle_distance_m, safety.min_clearance_m)
+        if safety.collision:
+            self.collisions += len(safety.collision_ids)
+        new_near = set(safety.near_miss_ids) - self._near_ids
+        if new_near:
+            self.near_misses += len(new_near)
+            self.close_calls_xy_m.append((pose.x_m, pose.y_m))
+        self._near_ids = set(safety.near_miss_ids) | set(safety.collision_ids)
+        if self.recorder is not None:
+            self._record(pose, step, report, label, safety)
+
+    def _record(self, pose, step: int, report, label: Label, safety) -> None:
+        rec, t_s, navigator = self.recorder, self.world.time_s, self.navigator
+        rec.pose(t_s, pose.x_m, pose.y_m, pose.yaw_rad)
+        nearest = None if math.isinf(safety.min_clearance_m) else safety.min_clearance_m
+        rec.step(
+            t_s,
+            step_index=step,
+            x_m=pose.x_m,
+            y_m=pose.y_m,
+            yaw_rad=pose.yaw_rad,
+            speed_mps=self.world.agent_speed_mps(),
+            v_mps=report.speed_mps,
+            omega_radps=report.yaw_rate_radps,
+            label=label,
+            nearest_vehicle_m=nearest,
+        )
+        if step % VEHICLES_EVERY_STEPS == 0:
+            rec.vehicles(t_s, self.world.nearby_obstacles(30.0))
+        if navigator.task != self._task_logged:
+            reason = "initial" if self._task_logged is None else "relaxation"
+            rec.task(t_s, str(navigator.task), reason)
+            self._task_logged = navigator.task
+        decisions = self.policy.decisions
+        if len(decisions) > self._decisions_logged:
+            for decision in decisions[self._decisions_logged :]:
+                rec.relaxation(t_s, decision.as_record())
+            self._decisions_logged = len(decisions)
+            rec.relaxed_regions(t_s, self._relaxed_region_records())
+        if report.replanned and navigator.task_plan is not None:
+            path = navigator.global_path
+            found = path is not None and path.found
+            rec.plan(
+                t_s,
+                navigator.task_plan.regions,
+                path.length_m if found else None,
+                path.smoothed_xy_m if found else None,
+                report.reason or "replanned",
+            )
+
+    def _relaxed_region_records(self) -> list[dict]:
+        records = []
+        region_map = self.navigator.region_map
+        for name in self.policy.relaxed:
+            index = region_map.index_of_name.get(name) if region_map is not None else None
+            if index is None:
+                continue
+            rows, cols = np.unravel_index(region_map.cells_of(index), self.semantic.shape)
+            xs, ys = self.semantic.cell_centre(rows, cols)
+            records.append(
+                {
+                    "region": name,
+                    "label": region_map.regions[index].label,
+                    "cells_xy_m": np.column_stack([xs, ys]).round(2).tolist(),
+                    "cell_size_m": self.semantic.resolution_m,
+                }
+            )
+        return records
+
+    def relaxed_cells_xy_m(self) -> np.ndarray:
+        cells = [np.asarray(r["cells_xy_m"]) for r in self._relaxed_region_records()]
+        return np.vstack(cells) if cells else np.zeros((0, 2))
+
+
+def run_episode_isolated(
+    request: EpisodeRequest, timeout_s: float = 3600.0, progress: bool = False
+) -> EpisodeOutcome:
+    """Run one episode in a worker process; a crash there is a failed episode, not an error."""
+    result = run_in_worker(_run_in_worker, request, progress, timeout_s=timeout_s)
+    if result.ok:
+        return result.value
+    scenario_name = Path(request.scenario_path).stem
+    method = request.method or "?"
+    return EpisodeOutcome(
+        episode_id=f"{scenario_name}-{method}-{request.episode:04d}",
+        scenario=scenario_name,
+        map="?",
+        method=method,
+        episode=request.episode,
+        seed=-1,
+        success=False,
+        reason=f"worker failed: {result.failure}",
+        wall_s=result.wall_s,
+        crashed=True,
+    )
+
+
+def _run_in_worker(request: EpisodeRequest, progress: bool) -> EpisodeOutcome:
+    return run_episode(request, print_progress if progress else None)
+
+
+def print_progress(time_s: float, to_goal_m: float, relaxations: int, final: str) -> None:
+    """A one-line progress report, rewritten in place on a terminal."""
+    import sys
+
+    line = f"t = {time_s:6.1f} s   to goal {to_goal_m:6.1f} m   relaxations {relaxations}"
+    if final:
+        line += f"   -> {final}"
+    end = "\n" if final or not sys.stdout.isatty() else "\r"
+    if final or sys.stdout.isatty() or int(time_s) % 10 == 0:
+        print(line, end=end, flush=True)
