@@ -21,6 +21,7 @@ COMMANDS = {
     "convert": "convert",
     "map": "map",
     "ltl2ba": "ltl2ba",
+    "run": "run",
 }
 
 EXIT_USER_ERROR = 2

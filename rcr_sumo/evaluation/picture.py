@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rcr_sumo.maps.render import draw_semantic_map
+from rcr_sumo.maps.render import draw_scale_bar, draw_semantic_map
 from rcr_sumo.maps.semantic_map import SemanticMap
 
 TRAJECTORY_COLOUR = "#1f5fd1"
@@ -36,7 +36,7 @@ def draw_episode(
     close = np.asarray(close_calls_xy_m, dtype=float).reshape(-1, 2)
     fig, ax = plt.subplots(figsize=(9, 7))
     try:
-        draw_semantic_map(ax, semantic)
+        draw_semantic_map(ax, semantic, scale_bar=False)
         if len(relaxed):
             ax.scatter(
                 relaxed[:, 0],
@@ -64,6 +64,7 @@ def draw_episode(
         low, high = points.min(axis=0) - VIEW_MARGIN_M, points.max(axis=0) + VIEW_MARGIN_M
         ax.set_xlim(low[0], high[0])
         ax.set_ylim(low[1], high[1])
+        draw_scale_bar(ax, semantic.resolution_m)
         handles, labels = ax.get_legend_handles_labels()
         ax.legend(
             handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8

@@ -78,13 +78,18 @@ def draw_semantic_map(ax, semantic: SemanticMap, *, legend: bool = True, scale_b
         ]
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     if scale_bar:
-        _draw_scale_bar(ax, semantic)
+        draw_scale_bar(ax, semantic.resolution_m)
 
 
-def _draw_scale_bar(ax, semantic: SemanticMap) -> None:
+def draw_scale_bar(ax, min_thickness_m: float = 0.5) -> None:
+    """A scale bar of a round length, about a fifth of the axes' current width.
+
+    Call it after the view is set (a zoomed picture needs a shorter bar).
+    """
     from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
-    width_m, _ = semantic.size_m
+    x_low, x_high = ax.get_xlim()
+    width_m = abs(x_high - x_low)
     length_m = nice_scale_length_m(width_m)
     label = f"{length_m / 1000:g} km" if length_m >= 1000 else f"{length_m:g} m"
     bar = AnchoredSizeBar(
@@ -95,7 +100,7 @@ def _draw_scale_bar(ax, semantic: SemanticMap) -> None:
         pad=0.6,
         sep=4,
         frameon=True,
-        size_vertical=max(width_m / 300.0, semantic.resolution_m),
+        size_vertical=max(width_m / 300.0, min_thickness_m),
     )
     bar.patch.set_alpha(0.8)
     ax.add_artist(bar)

@@ -1,0 +1,102 @@
+"""``rcr-sumo run SCENARIO.toml``: one navigation episode in SUMO traffic, in a worker."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from rcr_sumo.errors import InputError
+from rcr_sumo.evaluation.episode import (
+    EpisodeOutcome,
+    EpisodeRequest,
+    print_progress,
+    run_episode,
+    run_episode_isolated,
+)
+from rcr_sumo.relaxation.config import METHODS
+from rcr_sumo.scenario import load_scenario
+
+HELP = "run one navigation episode of a scenario in SUMO traffic; print and draw the result"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", type=Path, help="scenario file (scenarios/NAME.toml)")
+    parser.add_argument(
+        "--output",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="folder for the log and the picture (default: the scenario's)",
+    )
+    parser.add_argument(
+        "--episode",
+        type=int,
+        default=0,
+        metavar="N",
+        help="episode number: picks the sampled start and goal (default 0)",
+    )
+    parser.add_argument(
+        "--method",
+        choices=METHODS,
+        default=None,
+        help="relaxation method (default: the scenario's)",
+    )
+    parser.add_argument(
+        "--in-process",
+        action="store_true",
+        help="run in this process instead of a worker (for debugging)",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=3600.0,
+        metavar="S",
+        help="wall-clock limit of the worker in seconds (default 3600)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.episode < 0:
+        raise InputError(f"--episode must be zero or more, got {args.episode}")
+    load_scenario(args.scenario)  # a mistake in the file is reported here, before any start
+    request = EpisodeRequest(
+        scenario_path=str(args.scenario),
+        episode=args.episode,
+        output_dir=str(args.output) if args.output else None,
+        method=args.method,
+    )
+    if args.in_process:
+        outcome = run_episode(request, print_progress)
+    else:
+        outcome = run_episode_isolated(request, timeout_s=args.timeout, progress=True)
+    print(format_outcome(outcome))
+    return 1 if outcome.crashed else 0
+
+
+def format_outcome(outcome: EpisodeOutcome) -> str:
+    verdict = "success" if outcome.success else "failure"
+    walked = ", ".join(f"{label} {metres:.1f}" for label, metres in outcome.distance_m.items())
+    relaxed = ", ".join(outcome.relaxed_regions) or "none"
+    closest = (
+        f"{outcome.min_vehicle_distance_m:.2f} m"
+        if outcome.min_vehicle_distance_m is not None
+        else "no vehicle seen"
+    )
+    rows = [
+        ("episode", outcome.episode_id),
+        ("result", f"{outcome.reason} ({verdict})"),
+        ("time", f"{outcome.time_s:.1f} s simulated, {outcome.wall_s:.1f} s wall"),
+        ("walked", f"{outcome.path_length_m:.1f} m: {walked}"),
+        ("relaxations", f"{outcome.relaxations}: {relaxed}"),
+        (
+            "safety",
+            f"{outcome.collisions} collisions, {outcome.near_misses} near misses, "
+            f"closest vehicle {closest}",
+        ),
+    ]
+    if outcome.log_path:
+        rows.append(("log", outcome.log_path))
+    if outcome.picture_path:
+        rows.append(("picture", outcome.picture_path))
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)

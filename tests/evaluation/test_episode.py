@@ -1,0 +1,140 @@
+"""Whole episodes in SUMO traffic on the grid town: goals, relaxation, safety, crashes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from rcr_sumo.evaluation.episode import EpisodeRequest, run_episode, run_episode_isolated
+from rcr_sumo.recording.reader import read_episode_log
+from tests.conftest import NETS_DIR
+
+pytestmark = [pytest.mark.sumo, pytest.mark.slow]
+
+SCENARIO = """
+[scenario]
+name = "{name}"
+net = "{net}"
+seed = {seed}
+time_limit_s = {limit}
+output = "out"
+
+[traffic]
+kind = "random"
+period_s = 2.0
+end_s = 600
+
+[agent]
+{agent}
+
+[sensor]
+range_m = 40
+"""
+
+
+def _scenario(tmp_path, name, agent, seed=1, limit=200):
+    path = tmp_path / f"{name}.toml"
+    path.write_text(
+        SCENARIO.format(name=name, net=NETS_DIR / "grid", seed=seed, limit=limit, agent=agent)
+    )
+    return str(path)
+
+
+SAME_SIDE = "start_xy_m = [20.0, 95.8]\ngoal_xy_m = [80.0, 95.8]"  # along one sidewalk
+ACROSS = "start_xy_m = [40.0, 95.8]\ngoal_xy_m = [125.0, 104.2]"  # across a street
+
+
+def test_a_goal_on_the_same_sidewalk_is_reached_without_touching_the_road(tmp_path):
+    outcome = run_episode(EpisodeRequest(_scenario(tmp_path, "same", SAME_SIDE), picture=False))
+    assert outcome.success, outcome.reason
+    assert outcome.distance_m["road"] == 0.0
+    assert outcome.distance_m["crosswalk"] == 0.0
+    assert outcome.relaxations == 0
+    assert outcome.collisions == 0
+
+
+def test_a_goal_across_the_street_is_reached_by_relaxing_crosswalks(tmp_path):
+    outcome = run_episode(EpisodeRequest(_scenario(tmp_path, "across", ACROSS)))
+    assert outcome.success, outcome.reason
+    assert outcome.relaxations >= 1
+    assert all(region.startswith("crosswalk_") for region in outcome.relaxed_regions)
+    assert outcome.distance_m["road"] == 0.0
+    assert outcome.distance_m["crosswalk"] > 5.0
+    assert outcome.collisions == 0
+    log = read_episode_log(outcome.log_path)
+    assert log.complete
+    assert [r["chosen_region"] for r in log.relaxations] == list(outcome.relaxed_regions)
+    assert len(log.steps) == outcome.steps
+    assert outcome.picture_path and os.path.getsize(outcome.picture_path) > 10_000
+
+
+def test_same_scenario_and_seed_give_the_same_trajectory(tmp_path):
+    path = _scenario(tmp_path, "again", ACROSS, limit=40)
+    runs = [
+        run_episode_isolated(
+            EpisodeRequest(path, output_dir=str(tmp_path / f"r{i}"), picture=False)
+        )
+        for i in range(2)
+    ]
+    steps = [read_episode_log(run.log_path).steps for run in runs]
+    xy = [np.array([[s["x_m"], s["y_m"]] for s in run]) for run in steps]
+    assert len(xy[0]) == len(xy[1]) > 100
+    assert np.array_equal(xy[0], xy[1])
+
+
+def _is_episode_worker(pid: str, parent_pid: int) -> bool:
+    """A spawned multiprocessing child of ours (not its resource tracker)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            fields = stat.read().rsplit(")", 1)[1].split()
+        with open(f"/proc/{pid}/cmdline", "rb") as cmdline:
+            command = cmdline.read()
+    except OSError:
+        return False
+    return int(fields[1]) == parent_pid and b"spawn_main" in command
+
+
+def _kill_the_worker_soon(parent_pid: int) -> None:
+    """Kill the episode's worker process a few seconds into its episode."""
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        for entry in os.listdir("/proc"):
+            if entry.isdigit() and _is_episode_worker(entry, parent_pid):
+                time.sleep(3.0)  # let it get into the episode
+                os.kill(int(entry), signal.SIGKILL)
+                return
+        time.sleep(0.05)
+
+
+def test_a_killed_worker_is_a_failed_episode_and_the_next_one_runs(tmp_path):
+    path = _scenario(tmp_path, "killed", ACROSS)
+    killer = threading.Thread(target=_kill_the_worker_soon, args=(os.getpid(),), daemon=True)
+    killer.start()
+    failed = run_episode_isolated(EpisodeRequest(path, picture=False))
+    killer.join()
+    assert not failed.success and failed.crashed
+    assert "SIGKILL" in failed.reason or "killed" in failed.reason
+    following = run_episode_isolated(
+        EpisodeRequest(_scenario(tmp_path, "next", SAME_SIDE), picture=False)
+    )
+    assert following.success, following.reason
+
+
+SAMPLED = """[agent.sample]
+seed = {seed}
+min_distance_m = 40
+max_distance_m = 120"""
+
+
+def test_no_collisions_over_twenty_seeded_episodes(tmp_path):
+    outcomes = []
+    for seed in range(20):
+        path = _scenario(tmp_path, f"seeded{seed}", SAMPLED.format(seed=seed), seed=seed, limit=150)
+        outcomes.append(run_episode(EpisodeRequest(path, record=False, picture=False)))
+    assert sum(o.collisions for o in outcomes) == 0, [o.reason for o in outcomes if o.collisions]
+    assert sum(o.success for o in outcomes) >= 15, [o.reason for o in outcomes]
