@@ -78,7 +78,9 @@ class EpisodeOutcome:
     min_vehicle_distance_m: float | None = None
     start_xy_m: tuple[float, float] | None = None
     goal_xy_m: tuple[float, float] | None = None
-    wall_s: float = 0.0
+    wall_s: float = 0.0  # the whole episode, setup included
+    loop_wall_s: float = 0.0  # the stepping loop only: navigator + SUMO + bookkeeping
+    loop_cpu_s: float = 0.0
     log_path: str | None = None
     picture_path: str | None = None
     crashed: bool = False  # the worker died (SUMO crash, killed, time-out)
@@ -257,6 +259,7 @@ class _EpisodeLoop:
             self.recorder.semantic_map(0.0, self.semantic)
         reason, success, steps = f"time limit {time_limit_s:g} s", False, max_steps
         next_progress_s = 0.0
+        loop_started, loop_started_cpu = time.perf_counter(), time.process_time()
         for step in range(max_steps):
             report = navigator.step()
             pose = world.agent_pose()
@@ -273,9 +276,13 @@ class _EpisodeLoop:
             if progress is not None and world.time_s >= next_progress_s:
                 progress(world.time_s, self._to_goal_m(pose), len(self.policy.decisions), "")
                 next_progress_s += 1.0
+        loop_wall_s = time.perf_counter() - loop_started
+        loop_cpu_s = time.process_time() - loop_started_cpu
         if progress is not None:
             progress(world.time_s, self._to_goal_m(pose), len(self.policy.decisions), reason)
         return {
+            "loop_wall_s": loop_wall_s,
+            "loop_cpu_s": loop_cpu_s,
             "success": success,
             "reason": reason,
             "time_s": world.time_s,
