@@ -13,7 +13,12 @@
 4. asks the optional :class:`TaskPolicy` whether to change the task after each plan (the
    relaxation stage plugs in here: it sees the plan or the "no plan" reason, and may return
    a relaxed formula, which is planned for at once);
-5. runs the DWA against the global path and the moving obstacles and applies its command.
+5. every ``trigger_check_interval_s`` between plans, shows the policy the plan again with
+   the path that is left (the relaxation trigger is checked as the agent moves, not only
+   when it replans);
+6. asks the crossing guard (:mod:`rcr_sumo.planning.crossing`) whether the road or
+   crosswalk ahead may be entered now; if not, the agent stops at the kerb;
+7. runs the DWA against the global path and the moving obstacles and applies its command.
 
 The task is an LTL :class:`~rcr_sumo.ltl.Formula` held by the navigator; :meth:`set_task`
 replaces it and forces a replan (the Büchi run restarts from the new automaton's initial
@@ -23,7 +28,7 @@ state in the current region).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Protocol
 
@@ -32,6 +37,14 @@ import numpy as np
 from rcr_sumo.errors import PlanningError
 from rcr_sumo.ltl import BuchiAutomaton, Formula, parse, to_buchi
 from rcr_sumo.maps.semantic_map import SemanticMap
+from rcr_sumo.planning.crossing import (
+    CrossingConfig,
+    CrossingDecision,
+    PathSamples,
+    decide_crossing,
+    find_stretch,
+    stopping_distance_m,
+)
 from rcr_sumo.planning.dwa import (
     Circle,
     DwaCommand,
@@ -40,6 +53,7 @@ from rcr_sumo.planning.dwa import (
     brake_command,
     distance_to_polyline,
     dwa_control,
+    remaining_path,
 )
 from rcr_sumo.planning.global_path import CostMapConfig, GlobalPath, plan_global_path
 from rcr_sumo.planning.task_plan import (
@@ -76,11 +90,21 @@ class NavigatorConfig:
     static_speed_mps: float = 0.2  # obstacles slower than this are planned around globally
     static_range_m: float = 12.0  # standing obstacles this close can reroute the path
     max_task_revisions_per_step: int = 50  # bound on policy rewrites within one step
+    crossing: CrossingConfig = CrossingConfig()
+    # the policy sees the path left this often between plans (the trigger fires as the
+    # agent moves, e.g. when a detour turns out longer than the straight line allows)
+    trigger_check_interval_s: float = 2.0
 
     def __post_init__(self) -> None:
         if self.cost_map.robot_radius_m != self.dwa.robot_radius_m:
             raise PlanningError("cost_map and dwa must use the same robot_radius_m")
-        for name in ("goal_tolerance_m", "min_replan_interval_s", "periodic_replan_s"):
+        names = (
+            "goal_tolerance_m",
+            "min_replan_interval_s",
+            "periodic_replan_s",
+            "trigger_check_interval_s",
+        )
+        for name in names:
             if not getattr(self, name) > 0:
                 raise PlanningError(f"NavigatorConfig.{name} must be positive")
         if self.max_task_revisions_per_step < 0:
@@ -118,6 +142,7 @@ class StepReport:
     replanned: bool
     region: str | None
     reason: str = ""
+    waiting: str = ""  # why the agent holds at the kerb ("red signal", ...); "" when not
 
 
 @dataclass(frozen=True)
@@ -182,6 +207,10 @@ class Navigator:
         self._task_changed = True
         self._static_discs: list[tuple[float, float, float]] = []  # planned around
         self._path_retry_at_s = -math.inf
+        self._trigger_checked_s = -math.inf  # when the policy last saw the plan
+        self.crossing: CrossingDecision = CrossingDecision(False)  # the guard's last word
+        # the guard's reading of the current path, with the path array it was made from
+        self._samples: tuple[np.ndarray, PathSamples] | None = None
         self.replans = 0
         self.tasks: list[Formula] = [self._task]
         self.status = NavigationStatus.RUNNING
@@ -248,8 +277,11 @@ class Navigator:
         if self.status is NavigationStatus.RUNNING and self._should_replan(pose):
             self._replan_with_policy(pose)
             replanned = True
+        elif self.status is NavigationStatus.RUNNING and self._trigger_due():
+            replanned = self._check_trigger(pose)
         if self.status is NavigationStatus.RUNNING:
             self._track_task(pose)
+        self.crossing = CrossingDecision(False)
         command = self._command(pose) if self.status is NavigationStatus.RUNNING else None
         if command is None:
             command = self._stop_command()
@@ -263,6 +295,7 @@ class Navigator:
             replanned,
             self._region,
             self._plan.reason,
+            self.crossing.reason if self.crossing.wait else "",
         )
 
     # --- perception and replanning -----------------------------------------------------
@@ -331,6 +364,7 @@ class Navigator:
         return self.world.time_s - self._plan.planned_at_s >= self.config.periodic_replan_s
 
     def _replan_with_policy(self, pose) -> None:
+        self._trigger_checked_s = self.world.time_s
         for _ in range(self.config.max_task_revisions_per_step + 1):
             context = self._replan(pose)
             if self.policy is None or context is None:
@@ -339,6 +373,39 @@ class Navigator:
             if revised is None or revised == self._task:
                 return
             self.set_task(revised)
+
+    def _trigger_due(self) -> bool:
+        if self.policy is None or self._plan.path is None or not self._plan.path.found:
+            return False
+        # a little slack: clocks summed from dt steps drift below exact multiples
+        since_s = self.world.time_s - self._trigger_checked_s
+        return since_s >= self.config.trigger_check_interval_s - 1e-6
+
+    def _check_trigger(self, pose) -> bool:
+        """Show the policy the current plan with the path left from here (no replan).
+
+        The policy's ``d_robot`` is the context path's length, so trimming the walked part
+        is all it needs. A revised task is planned for at once; True if that happened.
+        """
+        self._trigger_checked_s = self.world.time_s
+        path = self._plan.path
+        left = replace(path, smoothed_xy_m=remaining_path(path.smoothed_xy_m, (pose.x_m, pose.y_m)))
+        context = PlanContext(
+            self._task,
+            self._plan.plan,
+            self._plan.ts,
+            self._region,
+            left,
+            (pose.x_m, pose.y_m),
+            self.goal_xy_m,
+            self.world.time_s,
+        )
+        revised = self.policy.revise(context)
+        if revised is None or revised == self._task:
+            return False
+        self.set_task(revised)
+        self._replan_with_policy(pose)
+        return True
 
     def _replan(self, pose) -> PlanContext | None:
         """Rebuild regions and TS from the agent's map, search the product, find the path."""
@@ -474,15 +541,74 @@ class Navigator:
             self.world.agent_speed_mps(),
             self.world.agent_yaw_rate_radps(),
         )
-        seen = self.world.nearby_obstacles(self.config.dwa.obstacle_range_m)
-        self._reroute_around_standing(pose, seen)
+        cfg = self.config
+        guard = cfg.crossing.enabled
+        reach_m = max(cfg.dwa.obstacle_range_m, cfg.crossing.vehicle_range_m if guard else 0.0)
+        seen = self.world.nearby_obstacles(reach_m)
+        near = [
+            o
+            for o in seen
+            if math.hypot(o.x_m - pose.x_m, o.y_m - pose.y_m) <= cfg.dwa.obstacle_range_m
+        ]
+        self._reroute_around_standing(pose, near)
         path = self._plan.path
         obstacles = [
             Circle(cx, cy, o.vx_mps, o.vy_mps, r)
-            for o in seen
+            for o in near
             for cx, cy, r in o.covering_circles()
         ]
-        return dwa_control(state, path.smoothed_xy_m, path.corridor, obstacles, self.config.dwa)
+        path_xy = path.smoothed_xy_m
+        if guard:
+            path_xy, hold = self._guard_crossing(pose, state, path_xy, seen)
+            if hold:
+                return brake_command(state, cfg.dwa)
+        return dwa_control(state, path_xy, path.corridor, obstacles, cfg.dwa)
+
+    def _guard_crossing(self, pose, state: RobotState, path_xy: np.ndarray, seen):
+        """(path for the DWA, brake now?): the full path, or the path up to the kerb.
+
+        A waiting agent brakes once it could not stop before the kerb point after one more
+        step at the top of its dynamic window; until then the DWA follows the path cut at
+        the kerb (and slows down towards its end).
+        """
+        cfg, dwa = self.config.crossing, self.config.dwa
+        if self._samples is None or self._samples[0] is not path_xy:  # a new path
+            self._samples = (path_xy, PathSamples.of(path_xy, cfg.sample_step_m))
+        samples = self._samples[1]
+        agent_s = samples.locate((pose.x_m, pose.y_m))
+        here = (pose.x_m, pose.y_m)
+        stretch = find_stretch(samples, agent_s, here, self.sensor.agent_map.label_at, cfg)
+        if stretch is None:
+            return path_xy, False
+        # Vehicles are the boxes (SUMO's vehicles); circles are pedestrians, left to the DWA.
+        vehicles = [o for o in seen if o.length_m > 0 and o.width_m > 0]
+        signal = self._signal_for(stretch)
+        stopping_m = stopping_distance_m(state.speed_mps, dwa)
+        self.crossing = decision = decide_crossing(stretch, stopping_m, vehicles, signal, cfg)
+        if not decision.wait:
+            return path_xy, False
+        kerb_m = stretch.entry_m - cfg.kerb_margin_m
+        faster = min(state.speed_mps + dwa.max_accel_mps2 * dwa.dt_s, dwa.max_speed_mps)
+        reach_m = faster * dwa.dt_s + stopping_distance_m(faster, dwa)
+        if kerb_m <= reach_m + cfg.sample_step_m:
+            return path_xy, True
+        return samples.between(agent_s, agent_s + kerb_m), False
+
+    def _signal_for(self, stretch):
+        """The light of the crossing the path enters (worlds that can tell), else the one
+        ahead of the agent's heading. Asked at the stretch's second sample and its middle:
+        the first sample may sit on a raster cell just outside the simulator's crossing."""
+        if stretch.on_crossing:
+            return None  # the agent keeps going whatever the light says
+        signal_at = getattr(self.world, "pedestrian_signal_at", None)
+        if signal_at is None:
+            return self.world.pedestrian_signal_ahead()
+        line = stretch.line_xy_m
+        for x_m, y_m in (line[min(1, len(line) - 1)], line[len(line) // 2]):
+            signal = signal_at(float(x_m), float(y_m))
+            if signal is not None:
+                return signal
+        return None
 
     def _stop_command(self) -> DwaCommand:
         """Brake within the limits, along the profile the DWA's admissibility relied on."""

@@ -1,17 +1,21 @@
 """The navigator end to end on the kinematic world: synthetic town, grid and village."""
 
+import math
 from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from scipy import ndimage
 
+from rcr_sumo.errors import PlanningError
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig, PlanContext
+from rcr_sumo.planning.crossing import CrossingConfig
 from rcr_sumo.regions.growing import split_instances
 from rcr_sumo.sim.interface import Pose
-from rcr_sumo.sim.kinematic import KinematicWorld, ScriptedMover
+from rcr_sumo.sim.kinematic import KinematicWorld, ScriptedMover, ScriptedSignal
 from rcr_sumo.sim.perception import SensorConfig
 from tests.conftest import shipped_net_files
 from tests.sim.towns import street_town
@@ -191,3 +195,180 @@ def test_village_goal_on_an_unconnected_sidewalk_is_no_plan(village_map, village
     world, _, result = _navigate(village_map, start, goal, ground_instances=village_instances)
     assert result.status is NavigationStatus.NO_PLAN
     assert not FORBIDDEN & set(world.visited_labels)
+
+
+# --- safety in traffic: the crossing guard ---------------------------------------------
+
+CROSSWALKS_ALLOWED = "F goal & G(!road & !grass)"
+TRAFFIC = {Label.ROAD, Label.CROSSWALK}
+CROSS_START, CROSS_GOAL = (15.0, 16.5), (45.0, 25.5)  # over street_town's crosswalk
+
+
+def _light(green_s, red_s, offset_s):
+    return ScriptedSignal("cw", 28.0, 32.0, 18.0, 24.0, green_s, red_s, offset_s)
+
+
+class _HeadingOnlyWorld(KinematicWorld):
+    """A world that only tells the light its agent's heading points into (no signal_at)."""
+
+    pedestrian_signal_at = None
+
+
+def _cross(
+    signals=(), movers=(), config=FULL, max_steps=1500, world_type=KinematicWorld, route=None
+):
+    """Walk over the crosswalk; per step (report, label under the agent, light state)."""
+    start, goal = route or (CROSS_START, CROSS_GOAL)
+    world = world_type(street_town(), Pose(*start, 0.0), list(movers), signals=list(signals))
+    navigator = Navigator(world, CROSSWALKS_ALLOWED, goal, config)
+    steps = []
+    for _ in range(max_steps):
+        report = navigator.step()
+        steps.append((report, world.visited_labels[-1], world.signal_state("cw")))
+        if report.status is not NavigationStatus.RUNNING:
+            break
+    return world, steps
+
+
+def _entries(steps):
+    """Indices of the steps that took the agent from off the street onto it."""
+    labels = [Label.SIDEWALK] + [label for _, label, _ in steps]
+    return [i for i in range(len(steps)) if labels[i + 1] in TRAFFIC and labels[i] not in TRAFFIC]
+
+
+@pytest.mark.parametrize("world_type", [KinematicWorld, _HeadingOnlyWorld])
+@pytest.mark.parametrize(
+    "route",
+    [(CROSS_START, CROSS_GOAL), ((45.0, 16.5), (15.0, 25.5)), ((5.0, 25.5), (50.0, 16.5))],
+    ids=["south-west", "south-east", "north-west"],
+)
+def test_the_agent_waits_at_the_kerb_on_red_and_crosses_on_green(world_type, route):
+    # red from t = 0 to 30 s: the agent reaches the kerb at about 10 s
+    light = _light(green_s=20.0, red_s=30.0, offset_s=20.0)
+    world, steps = _cross([light], world_type=world_type, route=route)
+    assert steps[-1][0].status is NavigationStatus.REACHED
+    assert any(report.waiting == "red signal" for report, _, _ in steps)
+    entries = _entries(steps)
+    assert len(entries) == 1
+    for report, label, (green, _) in steps:
+        if label in TRAFFIC and not green:
+            raise AssertionError(f"on the street on red at {report.time_s:.1f} s")
+    assert steps[entries[0]][0].time_s >= 30.0
+    # it waited at the kerb: stopped, on the sidewalk, within a metre of the crosswalk
+    waits = [world.trace[i + 1] for i, (r, _, _) in enumerate(steps) if r.waiting]
+    kerb_y = 18.0 if route[0][1] < 20.0 else 24.0
+    assert min(abs(p.y_m - kerb_y) for p in waits) < 1.0
+    assert all(28.0 - 1.0 <= p.x_m <= 32.0 + 1.0 for p in waits[-10:])
+    assert world.collisions == []
+
+
+def test_the_agent_does_not_start_on_a_green_about_to_end():
+    # green until 12 s (the agent is at the kerb at about 10 s: too late), then red till 20 s
+    world, steps = _cross([_light(green_s=12.0, red_s=8.0, offset_s=0.0)])
+    assert steps[-1][0].status is NavigationStatus.REACHED
+    assert any(report.waiting == "signal about to change" for report, _, _ in steps)
+    (entry,) = _entries(steps)
+    green, left_s = steps[entry][2]
+    assert green and left_s >= 6.0 / FULL.crossing.walk_speed_mps  # time for the 6 m across
+    assert steps[entry][0].time_s >= 20.0
+
+
+def test_an_agent_on_the_crossing_when_the_light_turns_red_keeps_going():
+    # a guard that believes the agent crosses in no time lets it start 1 s before red
+    hasty = replace(FULL, crossing=CrossingConfig(walk_speed_mps=50.0, signal_margin_s=0.0))
+    world, steps = _cross([_light(green_s=11.0, red_s=30.0, offset_s=0.0)], config=hasty)
+    assert steps[-1][0].status is NavigationStatus.REACHED
+    on_street = [(r, g) for r, label, (g, _) in steps if label in TRAFFIC]
+    assert any(not green for _, green in on_street), "the light never turned red mid-crossing"
+    assert all(r.waiting == "" for r, _ in on_street)
+    assert min(r.speed_mps for r, _ in on_street) > 0.3  # never stops in the middle
+
+
+def _car(x_m, vx_mps):
+    return ScriptedMover("car", x_m, 21.0, vx_mps=vx_mps, length_m=4.5, width_m=1.8)
+
+
+def _clearance_m(world, mover):
+    """Smallest distance from the agent's centre to the car's footprint circles."""
+    gaps = []
+    for step, pose in enumerate(world.trace):
+        for cx, cy, r in mover.at(step * world.config.dt_s).covering_circles():
+            gaps.append(math.hypot(cx - pose.x_m, cy - pose.y_m) - r)
+    return min(gaps)
+
+
+def test_an_approaching_vehicle_makes_the_agent_wait_until_it_has_passed():
+    car = _car(-60.0, 8.0)  # at the crosswalk at about 11 s, when the agent is at the kerb
+    world, steps = _cross(movers=[car])
+    assert steps[-1][0].status is NavigationStatus.REACHED
+    assert any(report.waiting == "vehicle approaching" for report, _, _ in steps)
+    (entry,) = _entries(steps)
+    assert car.at(steps[entry][0].time_s).x_m > 32.0  # the car was past when it stepped on
+    assert _clearance_m(world, car) > FULL.crossing.clearance_m
+    assert world.collisions == []
+
+
+@pytest.mark.parametrize("car", [_car(36.0, 8.0), _car(-15.0, 1.5)], ids=["away", "far"])
+def test_a_vehicle_moving_away_or_far_away_does_not_make_the_agent_wait(car):
+    world, steps = _cross(movers=[car])
+    assert steps[-1][0].status is NavigationStatus.REACHED
+    assert all(report.waiting == "" for report, _, _ in steps)
+    assert world.collisions == []
+
+
+def test_without_the_guard_the_agent_walks_into_the_red():
+    off = replace(FULL, crossing=CrossingConfig(enabled=False))
+    _, steps = _cross([_light(green_s=20.0, red_s=30.0, offset_s=20.0)], config=off)
+    assert any(label in TRAFFIC and not green for _, label, (green, _) in steps)
+
+
+# --- the relaxation trigger as the agent moves ------------------------------------------
+
+
+class _Recorder:
+    """Keeps every context; returns ``task`` once, at the first check after ``at_s``."""
+
+    def __init__(self, at_s=math.inf, task=None):
+        self.contexts: list[PlanContext] = []
+        self.at_s, self.task = at_s, task
+
+    def revise(self, context: PlanContext):
+        self.contexts.append(context)
+        if context.time_s >= self.at_s and self.task is not None:
+            task, self.task = self.task, None
+            return task
+        return None
+
+
+def test_the_policy_sees_the_path_left_every_trigger_interval():
+    policy = _Recorder()
+    world = KinematicWorld(street_town(), Pose(5.0, 16.5, 0.0))
+    navigator = Navigator(world, SIDEWALK_ONLY, (55.0, 16.5), FULL, policy=policy)
+    for _ in range(100):  # 10 s
+        navigator.step()
+    assert navigator.replans == 1
+    times = [c.time_s for c in policy.contexts]
+    assert len(times) == 5 and np.diff(times) == pytest.approx([2.0] * 4)
+    lengths = [c.path.length_m for c in policy.contexts]
+    assert all(a > b + 1.0 for a, b in zip(lengths, lengths[1:], strict=False))
+    for context in policy.contexts[1:]:
+        first = context.path.smoothed_xy_m[0]
+        assert math.dist(first, context.agent_xy_m) < 0.5
+        assert context.path.smoothed_xy_m[-1] == pytest.approx((55.0, 16.5), abs=0.5)
+        assert context.plan is policy.contexts[0].plan  # no replan behind it
+
+
+def test_a_task_revised_between_plans_is_planned_for_at_once():
+    policy = _Recorder(at_s=3.0, task=parse(CROSSWALKS_ALLOWED))
+    world = KinematicWorld(street_town(), Pose(5.0, 16.5, 0.0))
+    navigator = Navigator(world, SIDEWALK_ONLY, (55.0, 16.5), FULL, policy=policy)
+    reports = [navigator.step() for _ in range(50)]
+    assert navigator.task == parse(CROSSWALKS_ALLOWED)
+    assert navigator.replans == 2
+    assert [r.replanned for r in reports].count(True) == 2
+    assert all(r.status is NavigationStatus.RUNNING for r in reports)
+
+
+def test_bad_trigger_interval_is_refused():
+    with pytest.raises(PlanningError):
+        NavigatorConfig(trigger_check_interval_s=0.0)

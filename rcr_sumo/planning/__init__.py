@@ -1,5 +1,6 @@
 """Floor 3: the task plan (product automaton), the global path and the DWA local planner."""
 
+from rcr_sumo.planning.crossing import CrossingConfig, CrossingDecision, decide_crossing
 from rcr_sumo.planning.dwa import Circle, DwaCommand, DwaConfig, RobotState, dwa_control
 from rcr_sumo.planning.global_path import (
     Corridor,
@@ -20,6 +21,8 @@ __all__ = [
     "Circle",
     "Corridor",
     "CostMapConfig",
+    "CrossingConfig",
+    "CrossingDecision",
     "DwaCommand",
     "DwaConfig",
     "GlobalPath",
@@ -28,6 +31,7 @@ __all__ = [
     "advance_buchi_states",
     "build_corridor",
     "corridor_regions",
+    "decide_crossing",
     "dwa_control",
     "initial_buchi_states",
     "plan_global_path",

@@ -336,7 +336,7 @@ def lookahead_point(
     if len(path) == 1:
         return path[0]
     point = np.asarray(xy_m, float)
-    start, along = _closest_on_polyline(path, point)
+    start, along = closest_on_polyline(path, point)
     seg = np.diff(path, axis=0)
     seg_len = np.hypot(seg[:, 0], seg[:, 1])
     heading = np.arctan2(seg[:, 1], seg[:, 0])
@@ -353,7 +353,7 @@ def lookahead_point(
     return path[-1]
 
 
-def _closest_on_polyline(path: np.ndarray, point: np.ndarray) -> tuple[int, float]:
+def closest_on_polyline(path: np.ndarray, point: np.ndarray) -> tuple[int, float]:
     """Segment index and fraction along it of the polyline point closest to ``point``."""
     a, b = path[:-1], path[1:]
     ab = b - a
@@ -374,3 +374,13 @@ def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     fraction = np.clip(((p - a) * ab).sum(axis=2) / np.maximum((ab**2).sum(axis=2), 1e-12), 0, 1)
     closest = a + fraction[..., None] * ab
     return np.sqrt(((closest - p) ** 2).sum(axis=2)).min(axis=1)
+
+
+def remaining_path(path_xy_m: np.ndarray, xy_m) -> np.ndarray:
+    """The polyline from its point closest to ``xy_m`` on (that point first)."""
+    path = np.asarray(path_xy_m, float)
+    if len(path) < 2:
+        return path
+    i, fraction = closest_on_polyline(path, np.asarray(xy_m, float))
+    start = path[i] + fraction * (path[i + 1] - path[i])
+    return np.vstack([start[None], path[i + 1 :]])

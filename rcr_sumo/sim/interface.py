@@ -59,13 +59,32 @@ class MovingObstacle:
         return [(self.x_m + ux * o, self.y_m + uy * o, radius) for o in offsets]
 
 
+def unicycle_step(pose: Pose, speed_mps: float, yaw_rate_radps: float, dt_s: float) -> Pose:
+    """One Euler step of the unicycle: the heading at the step's start carries the motion.
+
+    Every world integrates the agent with this, the same discretisation as the DWA's
+    rollouts, so what the local planner predicts is what a world does.
+    """
+    x = pose.x_m + speed_mps * math.cos(pose.yaw_rad) * dt_s
+    y = pose.y_m + speed_mps * math.sin(pose.yaw_rad) * dt_s
+    yaw = math.remainder(pose.yaw_rad + yaw_rate_radps * dt_s, math.tau)
+    return Pose(x, y, yaw)
+
+
 @dataclass(frozen=True)
 class PedestrianSignal:
-    """The pedestrian light of the crossing ahead (filled in by the SUMO bridge later)."""
+    """The pedestrian light of the crossing the agent is on (distance 0) or heads into.
+
+    ``state`` is ``green``, ``red``, ``yellow`` or ``off`` where the world knows it (empty
+    otherwise); ``seconds_to_switch`` is the time until the light next changes, None when the
+    world cannot tell.
+    """
 
     crossing_id: str
     green: bool
     distance_m: float
+    seconds_to_switch: float | None = None
+    state: str = ""
 
 
 @runtime_checkable
@@ -103,3 +122,8 @@ class World(Protocol):
     def pedestrian_signal_ahead(self) -> PedestrianSignal | None:
         """The crossing light ahead, or None (none near, or the world has no signals)."""
         ...
+
+    # Optional (not part of the protocol, so existing worlds stay worlds):
+    #     pedestrian_signal_at(x_m, y_m) -> PedestrianSignal | None
+    # the light of the crossing at a point. The navigator prefers it, asking about the
+    # point where its path enters a crosswalk, and falls back to pedestrian_signal_ahead.

@@ -3,7 +3,8 @@
 It stands in for SUMO in tests: exact kinematics, no traffic logic. Movers follow
 straight lines at constant velocity (or stand still); the world records every step where the
 agent's circle overlapped a mover, and the label of the cell under the agent, so tests can
-check both safety and the task's constraints.
+check both safety and the task's constraints. Pedestrian lights are scripted boxes with a
+fixed green/red cycle (:class:`ScriptedSignal`).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from dataclasses import dataclass, field
 
 from rcr_sumo.errors import SimulationError
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
-from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose
+from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose, unicycle_step
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,61 @@ class ScriptedMover:
         )
 
 
+@dataclass(frozen=True)
+class ScriptedSignal:
+    """A pedestrian light over the box [x0, x1] x [y0, y1] [m] with a fixed cycle.
+
+    The light is green for ``green_s``, then red for ``red_s``, and so on; ``offset_s``
+    shifts the cycle (the light is ``offset_s`` into its cycle at time 0). The agent sees it
+    while inside the box (distance 0) or while its heading ray meets the box within
+    ``lookahead_m``, as the SUMO bridge reports a crossing's light.
+    """
+
+    crossing_id: str
+    x0_m: float
+    x1_m: float
+    y0_m: float
+    y1_m: float
+    green_s: float
+    red_s: float
+    offset_s: float = 0.0
+    lookahead_m: float = 5.0
+
+    def __post_init__(self) -> None:
+        if not (self.x0_m < self.x1_m and self.y0_m < self.y1_m):
+            raise SimulationError(f"signal {self.crossing_id!r} needs x0 < x1 and y0 < y1")
+        if not (self.green_s >= 0 and self.red_s >= 0 and self.green_s + self.red_s > 0):
+            raise SimulationError(f"signal {self.crossing_id!r} needs a positive cycle")
+        if not self.lookahead_m >= 0:
+            raise SimulationError(f"signal {self.crossing_id!r} needs lookahead_m >= 0")
+
+    def state_at(self, time_s: float) -> tuple[bool, float]:
+        """(green, seconds to the next switch) at ``time_s``."""
+        into = (time_s + self.offset_s) % (self.green_s + self.red_s)
+        if into < self.green_s:
+            return True, self.green_s - into
+        return False, self.green_s + self.red_s - into
+
+    def distance_ahead_m(self, pose: Pose) -> float | None:
+        """0 inside the box; else where the heading ray enters it, if within the look-ahead."""
+        x, y = pose.x_m, pose.y_m
+        if self.x0_m <= x <= self.x1_m and self.y0_m <= y <= self.y1_m:
+            return 0.0
+        # slab intersection of the ray (x, y) + t (cos, sin), t in [0, lookahead]
+        t_in, t_out = 0.0, self.lookahead_m
+        for origin, direction, lo, hi in (
+            (x, math.cos(pose.yaw_rad), self.x0_m, self.x1_m),
+            (y, math.sin(pose.yaw_rad), self.y0_m, self.y1_m),
+        ):
+            if abs(direction) < 1e-12:
+                if not lo <= origin <= hi:
+                    return None
+                continue
+            t0, t1 = sorted(((lo - origin) / direction, (hi - origin) / direction))
+            t_in, t_out = max(t_in, t0), min(t_out, t1)
+        return t_in if t_in <= t_out else None
+
+
 @dataclass
 class KinematicWorld:
     """A unicycle agent on a semantic map among scripted movers (implements ``World``)."""
@@ -64,6 +120,7 @@ class KinematicWorld:
     start: Pose
     movers: list[ScriptedMover] = field(default_factory=list)
     config: KinematicConfig = KinematicConfig()
+    signals: list[ScriptedSignal] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self._pose = self.start
@@ -95,15 +152,10 @@ class KinematicWorld:
 
     def step(self) -> None:
         """Euler step of the unicycle, same discretisation as the DWA's rollouts."""
-        dt = self.config.dt_s
         speed, yaw_rate = self._command
-        pose = self._pose
-        x = pose.x_m + speed * math.cos(pose.yaw_rad) * dt
-        y = pose.y_m + speed * math.sin(pose.yaw_rad) * dt
-        yaw = math.remainder(pose.yaw_rad + yaw_rate * dt, math.tau)
-        self._pose = Pose(x, y, yaw)
+        self._pose = unicycle_step(self._pose, speed, yaw_rate, self.config.dt_s)
         self._speed_mps, self._yaw_rate_radps = speed, yaw_rate
-        self._time_s += dt
+        self._time_s += self.config.dt_s
         self.visited_labels.append(self._label_under_agent())
         self.trace.append(self._pose)
         self._record_collisions()
@@ -114,6 +166,32 @@ class KinematicWorld:
         return [o for o in seen if math.hypot(o.x_m - here.x_m, o.y_m - here.y_m) <= range_m]
 
     def pedestrian_signal_ahead(self) -> PedestrianSignal | None:
+        """The nearest scripted light the agent is in or heads into, or None."""
+        best: PedestrianSignal | None = None
+        for signal in self.signals:
+            distance = signal.distance_ahead_m(self._pose)
+            if distance is None or (best is not None and distance >= best.distance_m):
+                continue
+            green, to_switch = signal.state_at(self._time_s)
+            state = "green" if green else "red"
+            best = PedestrianSignal(signal.crossing_id, green, distance, to_switch, state)
+        return best
+
+    def pedestrian_signal_at(self, x_m: float, y_m: float) -> PedestrianSignal | None:
+        """The scripted light whose box holds the point, or None."""
+        for signal in self.signals:
+            if signal.x0_m <= x_m <= signal.x1_m and signal.y0_m <= y_m <= signal.y1_m:
+                green, to_switch = signal.state_at(self._time_s)
+                distance_m = math.hypot(x_m - self._pose.x_m, y_m - self._pose.y_m)
+                state = "green" if green else "red"
+                return PedestrianSignal(signal.crossing_id, green, distance_m, to_switch, state)
+        return None
+
+    def signal_state(self, crossing_id: str) -> tuple[bool, float] | None:
+        """(green, seconds to switch) of a scripted light now, wherever the agent is."""
+        for signal in self.signals:
+            if signal.crossing_id == crossing_id:
+                return signal.state_at(self._time_s)
         return None
 
     def _label_under_agent(self) -> Label:

@@ -57,6 +57,17 @@ class AgentMap:
             self._snapshot = None
         return new
 
+    def label_at(self, x_m, y_m) -> np.ndarray:
+        """Labels seen so far at points (arrays), UNKNOWN off the grid or unseen.
+
+        Reads the live grid, not a snapshot: cheap enough for every control step.
+        """
+        row, col = self._ground.cell_of(x_m, y_m)
+        inside = self._ground.contains_cell(row, col)
+        out = np.full(np.shape(row), Label.UNKNOWN, np.uint8)
+        out[inside] = self._labels[row[inside], col[inside]]
+        return out
+
     @property
     def semantic_map(self) -> SemanticMap:
         """The map as seen so far (cached until something new is seen)."""

@@ -60,7 +60,7 @@ from shapely.ops import unary_union
 
 from rcr_sumo.errors import InputError, SimulationError
 from rcr_sumo.maps.semantic_map import SemanticMap
-from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose
+from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose, unicycle_step
 from rcr_sumo.sim.safety import SafetyConfig, SafetyReport, check_safety
 from rcr_sumo.sim.traffic import TrafficFiles
 from rcr_sumo.sumo_tools import binary
@@ -409,14 +409,6 @@ class _StreetIndex:
 # --------------------------------------------------------------------------- kinematics
 
 
-def unicycle_step(pose: Pose, speed_mps: float, yaw_rate_radps: float, dt_s: float) -> Pose:
-    """One Euler step of the unicycle, the same as the kinematic world's and the DWA's."""
-    x = pose.x_m + speed_mps * math.cos(pose.yaw_rad) * dt_s
-    y = pose.y_m + speed_mps * math.sin(pose.yaw_rad) * dt_s
-    yaw = math.remainder(pose.yaw_rad + yaw_rate_radps * dt_s, math.tau)
-    return Pose(x, y, yaw)
-
-
 def sumo_angle_deg(yaw_rad: float) -> float:
     """SUMO's angle (degrees clockwise from north) of a yaw (radians ccw from +x)."""
     return (90.0 - math.degrees(yaw_rad)) % 360.0
@@ -664,7 +656,29 @@ class SumoWorld:
         signal = self.pedestrian_signal(crossing_id)
         if signal is None:
             return None
-        return PedestrianSignal(crossing_id, signal.green, found[1])
+        return PedestrianSignal(
+            crossing_id, signal.green, found[1], signal.seconds_to_switch, signal.state
+        )
+
+    def pedestrian_signal_at(self, x_m: float, y_m: float) -> PedestrianSignal | None:
+        """The light of the crossing at a point (None: no crossing there, or unsignalled).
+
+        The navigator asks about the point where its path enters a crosswalk: the agent's
+        heading at the kerb need not point into the crossing it is about to take.
+        """
+        self._require_open()
+        assert self._index is not None
+        index = self._index.crossing_at(x_m, y_m)
+        if index is None:
+            return None
+        crossing_id = self._index.geometry.crossing_ids[index]
+        signal = self.pedestrian_signal(crossing_id)
+        if signal is None:
+            return None
+        distance_m = math.hypot(x_m - self._pose.x_m, y_m - self._pose.y_m)
+        return PedestrianSignal(
+            crossing_id, signal.green, distance_m, signal.seconds_to_switch, signal.state
+        )
 
     # -- SUMO-specific reads -------------------------------------------------------------
 

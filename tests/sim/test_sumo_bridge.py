@@ -18,7 +18,7 @@ import sumolib
 
 from rcr_sumo.errors import SimulationError
 from rcr_sumo.maps.semantic_map import SemanticMap
-from rcr_sumo.sim.interface import Pose, World
+from rcr_sumo.sim.interface import Pose, World, unicycle_step
 from rcr_sumo.sim.safety import check_safety
 from rcr_sumo.sim.sumo_bridge import (
     HOME_EDGE_ID,
@@ -30,7 +30,6 @@ from rcr_sumo.sim.sumo_bridge import (
     SumoWorld,
     home_net,
     sumo_angle_deg,
-    unicycle_step,
     vehicle_obstacle,
     yaw_from_sumo_angle,
 )
@@ -394,11 +393,57 @@ def test_signal_ahead_is_the_crossing_the_agent_walks_into(signal_net, cache_dir
             if signal is not None:
                 state = world.pedestrian_signal(signal.crossing_id)
                 assert signal.green == state.green
+                assert (signal.state, signal.seconds_to_switch) == (
+                    state.state, state.seconds_to_switch)
     ids = {s[0] for s in seen if s is not None}
     assert ids == {crossing.getID()}
     distances = [s[1] for s in seen if s is not None]
     assert distances[0] == pytest.approx(5.0, abs=0.15)
     assert distances == sorted(distances, reverse=True) and distances[-1] == 0.0
+
+
+def test_the_navigator_crosses_a_signalled_crossing_on_green_only(signal_net, cache_dir):
+    # north on the west sidewalk of the road B0-B1, over the crossing south of junction B1
+    # (x 96.8 -> 103.2 at y 94.8) to the east sidewalk; the agent sets off at the end of a
+    # red phase and among random traffic, so it waits for the light and for vehicles
+    from rcr_sumo.maps.nets import resolve_net
+    from rcr_sumo.maps.rasterise import rasterise_net
+    from rcr_sumo.maps.semantic_map import Label
+    from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
+    from rcr_sumo.sim.perception import SensorConfig
+
+    ground = rasterise_net(resolve_net(signal_net), resolution_m=0.5)
+    traffic = random_traffic(signal_net, cache_dir, TrafficConfig(seed=3, end_s=400))
+    crossing_id = ":B1_c2"
+    start, goal = Pose(95.75, 82.75, math.pi / 2), (104.25, 82.75)
+    assert ground.label_at(start.x_m, start.y_m) == ground.label_at(*goal) == Label.SIDEWALK
+    config = NavigatorConfig(sensor=SensorConfig(range_m=20.0))
+    entries, waits, on_crossing = [], set(), []
+    sumo = SumoConfig(warmup_s=40.0)
+    with SumoWorld(signal_net, traffic, ground, start, sumo, cache_dir=cache_dir) as world:
+        signal = world.pedestrian_signal_at(100.0, 94.8)
+        assert signal.crossing_id == crossing_id
+        assert signal.green == world.pedestrian_signal(crossing_id).green
+        assert world.pedestrian_signal_at(90.0, 80.0) is None  # no crossing there
+        navigator = Navigator(world, "F goal & G(!road & !grass)", goal, config)
+        was_on = False
+        for _ in range(900):
+            report = navigator.step()
+            waits.add(report.waiting)
+            pose = world.agent_pose()
+            on = ground.label_at(pose.x_m, pose.y_m) == Label.CROSSWALK
+            if on:
+                on_crossing.append(world.crossing_ahead())
+                if not was_on:
+                    entries.append(world.pedestrian_signal(crossing_id).state)
+            was_on = on
+            assert not world.safety_report().collision
+            if report.status is not NavigationStatus.RUNNING:
+                break
+    assert report.status is NavigationStatus.REACHED, report.reason
+    assert "red signal" in waits
+    assert entries == ["green"]
+    assert {c[0] for c in on_crossing if c is not None} == {crossing_id}
 
 
 # --- determinism and the one-simulation guard ------------------------------------------------

@@ -1,0 +1,272 @@
+"""The crossing guard: may the agent step onto the road or crosswalk ahead now?
+
+The DWA dodges vehicles it sees within its horizon, which is not enough on a carriageway:
+a car at 14 m/s covers the DWA's 2 s horizon from 28 m away, and a pedestrian light says
+nothing to a cost function. So before each step the navigator asks this guard about the
+stretch of road and crosswalk cells its path enters within ``lookahead_m``:
+
+- red signal: wait at the kerb;
+- green, but it turns before the agent could be across (crossing time at
+  ``walk_speed_mps`` plus ``signal_margin_s``): wait for the next green;
+- a vehicle whose constant-velocity prediction comes within ``clearance_m`` of the agent's
+  line across within the crossing time plus ``min_gap_s``: wait.
+
+Once on a road or crosswalk cell (or too close to its edge to stop before it) the agent
+keeps going whatever the light does: stopping in the middle of a road is the worst choice
+(the DWA still dodges). Waiting means stopping ``kerb_margin_m`` before the first cell.
+
+Everything here is a pure function of the path, the labels the agent knows, the vehicles
+and the light, so it is tested without a navigator.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from rcr_sumo.errors import PlanningError
+from rcr_sumo.maps.semantic_map import Label
+from rcr_sumo.planning.dwa import DwaConfig, closest_on_polyline, distance_to_polyline
+from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal
+
+TRAFFIC_LABELS = (Label.ROAD, Label.CROSSWALK)
+
+
+def _traffic_table() -> np.ndarray:
+    # a lookup per label value: much cheaper than np.isin on every control step
+    table = np.zeros(256, bool)
+    table[list(TRAFFIC_LABELS)] = True
+    table.setflags(write=False)
+    return table
+
+
+_IS_TRAFFIC = _traffic_table()
+
+RED_SIGNAL = "red signal"
+SIGNAL_ENDING = "signal about to change"
+VEHICLE_APPROACHING = "vehicle approaching"
+
+LabelLookup = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class CrossingConfig:
+    """When the agent may enter a road or crosswalk; ``enabled=False`` turns the guard off."""
+
+    enabled: bool = True
+    min_gap_s: float = 2.0  # vehicles must miss the crossing by this long beyond its end
+    clearance_m: float = 1.0  # ...and stay this far from the agent's line across
+    # the pace the crossing time is reckoned at: below the DWA's top speed, which turns
+    # and dodges slow down
+    walk_speed_mps: float = 1.0
+    signal_margin_s: float = 2.0  # a green must last the crossing time plus this
+    lookahead_m: float = 8.0  # road/crosswalk cells this far along the path are decided on
+    max_crossing_m: float = 40.0  # a stretch is followed this far (a walk along a road)
+    kerb_margin_m: float = 0.5  # the waiting agent's centre stays this far before the stretch
+    vehicle_range_m: float = 50.0  # vehicles this close are considered (<= SUMO's subscription)
+    sample_step_m: float = 0.25  # the path is read at this spacing (half a 0.5 m cell)
+    prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
+
+    def __post_init__(self) -> None:
+        positive = (
+            "clearance_m",
+            "walk_speed_mps",
+            "lookahead_m",
+            "max_crossing_m",
+            "vehicle_range_m",
+            "sample_step_m",
+            "prediction_step_s",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise PlanningError(f"CrossingConfig.{name} must be positive, got {value}")
+        for name in ("min_gap_s", "signal_margin_s", "kerb_margin_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise PlanningError(f"CrossingConfig.{name} must be >= 0, got {value}")
+
+
+@dataclass(frozen=True)
+class CrossingStretch:
+    """The road/crosswalk cells the path runs through next, measured along the path.
+
+    ``entry_m``/``exit_m``: path distance from the agent to the first traffic cell and to
+    the first cell after the stretch; ``line_xy_m``: the path's points across it.
+    """
+
+    entry_m: float
+    exit_m: float
+    line_xy_m: np.ndarray
+    on_crossing: bool  # the agent's centre is on a road or crosswalk cell now
+    crosswalk: bool  # the stretch starts on a crosswalk (not plain road)
+
+    @property
+    def length_m(self) -> float:
+        return self.exit_m - self.entry_m
+
+
+@dataclass(frozen=True)
+class CrossingDecision:
+    wait: bool
+    reason: str = ""  # RED_SIGNAL, SIGNAL_ENDING, VEHICLE_APPROACHING or ""
+    stretch: CrossingStretch | None = None
+    vehicle_id: str = ""  # the vehicle that made the agent wait
+
+
+@dataclass(frozen=True)
+class PathSamples:
+    """A path read every ``step_m``: built once per path, so a control step only slices it.
+
+    ``vertex_s_m``: arc length at each vertex; ``s_m``: arc length of each sample ``xy_m``.
+    """
+
+    path_xy_m: np.ndarray
+    vertex_s_m: np.ndarray
+    xy_m: np.ndarray
+    s_m: np.ndarray
+
+    @staticmethod
+    def of(path_xy_m: np.ndarray, step_m: float) -> PathSamples:
+        path = np.asarray(path_xy_m, float).reshape(-1, 2)
+        if len(path) < 2:
+            return PathSamples(path, np.zeros(len(path)), path, np.zeros(len(path)))
+        vertex_s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        s = np.append(np.arange(0.0, vertex_s[-1], step_m), vertex_s[-1])
+        xy = np.stack([np.interp(s, vertex_s, path[:, 0]), np.interp(s, vertex_s, path[:, 1])], 1)
+        return PathSamples(path, vertex_s, xy, s)
+
+    def locate(self, xy_m) -> float:
+        """Arc length of the path point closest to ``xy_m``."""
+        if len(self.path_xy_m) < 2:
+            return 0.0
+        i, fraction = closest_on_polyline(self.path_xy_m, np.asarray(xy_m, float))
+        return float(self.vertex_s_m[i] + fraction * (self.vertex_s_m[i + 1] - self.vertex_s_m[i]))
+
+    def point_at(self, s_m: float) -> np.ndarray:
+        path, s = self.path_xy_m, self.vertex_s_m
+        return np.array([np.interp(s_m, s, path[:, 0]), np.interp(s_m, s, path[:, 1])])
+
+    def between(self, from_s_m: float, to_s_m: float) -> np.ndarray:
+        """The path from arc length ``from_s_m`` to ``to_s_m`` (its vertices in between)."""
+        if len(self.path_xy_m) < 2 or to_s_m <= from_s_m:
+            return self.point_at(from_s_m)[None] if len(self.path_xy_m) else self.path_xy_m
+        inner = self.path_xy_m[(self.vertex_s_m > from_s_m) & (self.vertex_s_m < to_s_m)]
+        return np.vstack([self.point_at(from_s_m)[None], inner, self.point_at(to_s_m)[None]])
+
+
+def find_stretch(
+    samples: PathSamples,
+    agent_s_m: float,
+    agent_xy_m: tuple[float, float],
+    label_at: LabelLookup,
+    config: CrossingConfig,
+) -> CrossingStretch | None:
+    """The next road/crosswalk stretch on the path beyond arc length ``agent_s_m``, or None.
+
+    ``label_at`` gives the labels the agent knows at points (arrays): read afresh each step,
+    as the map grows.
+    """
+    s_all = samples.s_m
+    i0 = int(np.searchsorted(s_all, agent_s_m))
+    i1 = int(np.searchsorted(s_all, agent_s_m + config.lookahead_m + config.max_crossing_m))
+    points, s = samples.xy_m[i0 : i1 + 1], s_all[i0 : i1 + 1] - agent_s_m
+    # the agent's own cell is looked up with the path's, in one call
+    labels = label_at(
+        np.append(points[:, 0], agent_xy_m[0]), np.append(points[:, 1], agent_xy_m[1])
+    )
+    traffic = _IS_TRAFFIC[labels]
+    on_crossing = bool(traffic[-1])
+    labels, traffic = labels[:-1], traffic[:-1]
+    if on_crossing:
+        first = 0
+    else:
+        ahead = np.flatnonzero(traffic & (s <= config.lookahead_m))
+        if not len(ahead):
+            return None
+        first = int(ahead[0])
+    after = np.flatnonzero(~traffic[first:])
+    last = first + int(after[0]) if len(after) else len(s) - 1
+    entry_m = 0.0 if on_crossing else float(s[first])
+    return CrossingStretch(
+        entry_m,
+        float(s[last]),
+        points[first : last + 1],
+        on_crossing,
+        bool(labels[first] == Label.CROSSWALK),
+    )
+
+
+def stopping_distance_m(speed_mps: float, dwa: DwaConfig) -> float:
+    """How far the agent rolls braking from ``speed_mps`` along the DWA's brake profile
+    (:func:`~rcr_sumo.planning.dwa.braking_profile`, summed in plain Python: it runs every
+    control step and numpy's overhead would dominate)."""
+    drop = dwa.max_accel_mps2 * dwa.dt_s
+    steps = math.ceil(dwa.max_speed_mps / drop) + 1
+    return sum(max(dwa.min_speed_mps, speed_mps - drop * k) for k in range(1, steps + 1)) * dwa.dt_s
+
+
+def vehicle_conflict(
+    line_xy_m: np.ndarray,
+    vehicles: Sequence[MovingObstacle],
+    horizon_s: float,
+    config: CrossingConfig,
+) -> MovingObstacle | None:
+    """A vehicle whose constant-velocity path passes within ``clearance_m`` of the line
+    within ``horizon_s``, or None. Vehicles are covered by their circles (their size)."""
+    circles = [(o, c) for o in vehicles for c in o.covering_circles()]
+    if not circles or not len(line_xy_m):
+        return None
+    cx = np.array([c[0] for _, c in circles])
+    cy = np.array([c[1] for _, c in circles])
+    reach = np.array([c[2] for _, c in circles]) + config.clearance_m
+    vx = np.array([o.vx_mps for o, _ in circles])
+    vy = np.array([o.vy_mps for o, _ in circles])
+    # Cheap cut first: circles that cannot reach the line within the horizon at their speed.
+    now = distance_to_polyline(np.stack([cx, cy], 1), line_xy_m)
+    near = now - np.hypot(vx, vy) * horizon_s < reach
+    if not near.any():
+        return None
+    idx = np.flatnonzero(near)
+    t = np.append(np.arange(0.0, horizon_s, config.prediction_step_s), horizon_s)
+    px = cx[idx][:, None] + vx[idx][:, None] * t[None, :]
+    py = cy[idx][:, None] + vy[idx][:, None] * t[None, :]
+    gap = distance_to_polyline(np.stack([px.ravel(), py.ravel()], 1), line_xy_m)
+    hit = (gap.reshape(px.shape) < reach[idx][:, None]).any(axis=1)
+    if not hit.any():
+        return None
+    return circles[int(idx[np.argmax(hit)])][0]
+
+
+def decide_crossing(
+    stretch: CrossingStretch | None,
+    stopping_m: float,
+    vehicles: Sequence[MovingObstacle],
+    signal: PedestrianSignal | None,
+    config: CrossingConfig,
+) -> CrossingDecision:
+    """Go or wait before ``stretch`` (see the module docstring for the rules).
+
+    ``stopping_m``: how far the agent needs to stop from its current speed; an agent that
+    can no longer stop before the stretch is committed, like one already on it.
+    """
+    if not config.enabled or stretch is None:
+        return CrossingDecision(False, stretch=stretch)
+    if stretch.on_crossing or stretch.entry_m < stopping_m:
+        return CrossingDecision(False, stretch=stretch)
+    # From here to the far side at the reckoned pace (the approach is part of it: the light
+    # and the traffic must allow the whole walk, not only the part on the road).
+    crossing_s = stretch.exit_m / config.walk_speed_mps
+    if signal is not None:
+        if not signal.green:
+            return CrossingDecision(True, RED_SIGNAL, stretch)
+        to_switch = signal.seconds_to_switch
+        if to_switch is not None and to_switch < crossing_s + config.signal_margin_s:
+            return CrossingDecision(True, SIGNAL_ENDING, stretch)
+    vehicle = vehicle_conflict(stretch.line_xy_m, vehicles, crossing_s + config.min_gap_s, config)
+    if vehicle is not None:
+        return CrossingDecision(True, VEHICLE_APPROACHING, stretch, vehicle.obstacle_id)
+    return CrossingDecision(False, stretch=stretch)

@@ -1,0 +1,173 @@
+"""The crossing guard's pure rules: the stretch ahead, lights, vehicle gaps, the kerb."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rcr_sumo.errors import PlanningError, SimulationError
+from rcr_sumo.maps.semantic_map import Label
+from rcr_sumo.planning.crossing import (
+    RED_SIGNAL,
+    SIGNAL_ENDING,
+    VEHICLE_APPROACHING,
+    CrossingConfig,
+    PathSamples,
+    decide_crossing,
+    find_stretch,
+    stopping_distance_m,
+    vehicle_conflict,
+)
+from rcr_sumo.planning.dwa import DwaConfig, RobotState, brake_command, remaining_path
+from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose
+from rcr_sumo.sim.kinematic import ScriptedSignal
+from tests.sim.towns import street_town
+
+CONFIG = CrossingConfig()
+TOWN = street_town()  # crosswalk x [28, 32), road y [18, 24), sidewalks either side
+ACROSS = np.array([[30.0, 16.0], [30.0, 26.0]])  # straight over the crosswalk
+
+
+def _stretch(path=ACROSS, agent=None):
+    agent = tuple(path[0]) if agent is None else agent
+    samples = PathSamples.of(path, CONFIG.sample_step_m)
+    return find_stretch(samples, samples.locate(agent), agent, TOWN.label_at, CONFIG)
+
+
+def _car(x, y, vx, vy=0.0, name="car"):
+    heading = math.atan2(vy, vx) if (vx or vy) else 0.0
+    return MovingObstacle(name, x, y, vx, vy, heading, length_m=4.5, width_m=1.8)
+
+
+def _green(seconds_left=30.0):
+    return PedestrianSignal("cw", True, 1.0, seconds_left, "green")
+
+
+RED = PedestrianSignal("cw", False, 1.0, 10.0, "red")
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("min_gap_s", -1.0),
+        ("clearance_m", 0.0),
+        ("walk_speed_mps", 0.0),
+        ("lookahead_m", math.nan),
+        ("kerb_margin_m", -0.1),
+        ("vehicle_range_m", math.inf),
+    ],
+)
+def test_bad_config_is_refused(field, value):
+    with pytest.raises(PlanningError):
+        CrossingConfig(**{field: value})
+
+
+def test_the_stretch_ahead_is_the_crosswalk_with_its_edges_along_the_path():
+    stretch = _stretch()
+    assert not stretch.on_crossing and stretch.crosswalk
+    assert stretch.entry_m == pytest.approx(2.0, abs=CONFIG.sample_step_m)
+    assert stretch.exit_m == pytest.approx(8.0, abs=CONFIG.sample_step_m)
+    labels = TOWN.label_at(stretch.line_xy_m[:-1, 0], stretch.line_xy_m[:-1, 1])
+    assert set(labels.tolist()) == {Label.CROSSWALK}
+
+
+def test_no_stretch_along_the_sidewalk_or_beyond_the_lookahead():
+    along = np.array([[5.0, 16.5], [55.0, 16.5]])
+    assert _stretch(along) is None
+    far = np.array([[30.0, 17.5 - CONFIG.lookahead_m - 0.5], [30.0, 26.0]])
+    assert _stretch(far) is None
+    assert _stretch(far, agent=(30.0, 17.5 - CONFIG.lookahead_m + 0.5)) is not None
+
+
+def test_an_agent_on_the_crosswalk_is_on_the_crossing():
+    stretch = _stretch(agent=(30.0, 20.0))
+    assert stretch.on_crossing and stretch.entry_m == 0.0
+    assert stretch.exit_m == pytest.approx(4.0, abs=CONFIG.sample_step_m)
+
+
+def test_red_waits_green_goes_and_a_short_green_waits():
+    stretch = _stretch()
+    assert decide_crossing(stretch, 0.0, [], RED, CONFIG).reason == RED_SIGNAL
+    assert not decide_crossing(stretch, 0.0, [], _green(), CONFIG).wait
+    assert not decide_crossing(stretch, 0.0, [], None, CONFIG).wait  # unsignalled
+    needed_s = stretch.exit_m / CONFIG.walk_speed_mps + CONFIG.signal_margin_s
+    short = decide_crossing(stretch, 0.0, [], _green(needed_s - 0.5), CONFIG)
+    assert short.wait and short.reason == SIGNAL_ENDING
+    assert not decide_crossing(stretch, 0.0, [], _green(needed_s + 0.5), CONFIG).wait
+
+
+def test_on_the_crossing_or_unable_to_stop_the_agent_keeps_going_on_red():
+    assert not decide_crossing(_stretch(agent=(30.0, 20.0)), 0.0, [], RED, CONFIG).wait
+    stretch = _stretch()
+    assert not decide_crossing(stretch, stretch.entry_m + 0.1, [], RED, CONFIG).wait
+    assert decide_crossing(stretch, stretch.entry_m - 0.1, [], RED, CONFIG).wait
+
+
+def test_an_approaching_vehicle_makes_the_agent_wait():
+    stretch = _stretch()
+    approaching = _car(0.0, 21.0, 10.0)  # at the line in 3 s, the crossing takes 8 s
+    decision = decide_crossing(stretch, 0.0, [approaching], _green(), CONFIG)
+    assert decision.wait and decision.reason == VEHICLE_APPROACHING
+    assert decision.vehicle_id == "car"
+    # on the line now, and standing on it: both in the way
+    assert vehicle_conflict(stretch.line_xy_m, [_car(30.0, 21.0, 0.0)], 5.0, CONFIG)
+
+
+@pytest.mark.parametrize(
+    "car",
+    [
+        _car(36.0, 21.0, 10.0),  # past the crossing, driving away
+        _car(-200.0, 21.0, 10.0),  # 23 s away: after the crossing and the gap
+        _car(10.0, 21.0, 0.0),  # parked 20 m down the road
+        _car(30.0, 40.0, 0.0, 10.0),  # driving north, away from the street
+    ],
+    ids=["away", "far", "parked", "elsewhere"],
+)
+def test_vehicles_that_cannot_reach_the_crossing_in_time_are_ignored(car):
+    assert not decide_crossing(_stretch(), 0.0, [car], None, CONFIG).wait
+
+
+def test_the_gap_covers_the_crossing_time_plus_min_gap():
+    stretch = _stretch()
+    horizon_s = stretch.exit_m / CONFIG.walk_speed_mps + CONFIG.min_gap_s
+    # the car's front circle reaches within clearance of the line just inside or outside
+    reach_m = 2.25 - 0.75 + math.hypot(0.75, 0.9) + CONFIG.clearance_m
+    for margin_s, waits in ((-0.3, True), (0.3, False)):
+        x0 = 30.0 - reach_m - 10.0 * (horizon_s + margin_s)
+        decision = decide_crossing(stretch, 0.0, [_car(x0, 21.0, 10.0)], None, CONFIG)
+        assert decision.wait is waits, margin_s
+
+
+def test_path_samples_locate_and_cut_the_path():
+    path = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 4.0]])
+    samples = PathSamples.of(path, 0.25)
+    assert samples.s_m[-1] == pytest.approx(7.0) and np.diff(samples.s_m).max() <= 0.25
+    assert samples.locate((3.2, 1.0)) == pytest.approx(4.0)
+    cut = samples.between(1.0, 5.0)
+    np.testing.assert_allclose(cut, [[1.0, 0.0], [3.0, 0.0], [3.0, 2.0]])
+    np.testing.assert_allclose(samples.between(1.0, 1.0), [[1.0, 0.0]])
+    assert remaining_path(path, (3.2, 1.0))[0] == pytest.approx([3.0, 1.0])
+
+
+@pytest.mark.parametrize("speed", [0.0, 0.35, 1.0, 1.4])
+def test_stopping_distance_is_what_the_brake_command_rolls(speed):
+    dwa = DwaConfig()
+    rolled, state = 0.0, RobotState(0.0, 0.0, 0.0, speed, 0.0)
+    while state.speed_mps > 0:
+        command = brake_command(state, dwa)
+        rolled += command.speed_mps * dwa.dt_s
+        state = RobotState(0.0, 0.0, 0.0, command.speed_mps, 0.0)
+    assert stopping_distance_m(speed, dwa) == pytest.approx(rolled)
+
+
+def test_scripted_signal_cycle_and_sight():
+    signal = ScriptedSignal("cw", 28.0, 32.0, 18.0, 24.0, green_s=10.0, red_s=20.0, offset_s=5.0)
+    assert signal.state_at(0.0) == (True, pytest.approx(5.0))
+    assert signal.state_at(5.0) == (False, pytest.approx(20.0))
+    assert signal.state_at(25.0) == (True, pytest.approx(10.0))
+    assert signal.distance_ahead_m(Pose(30.0, 20.0, 0.0)) == 0.0
+    assert signal.distance_ahead_m(Pose(30.0, 16.0, math.pi / 2)) == pytest.approx(2.0)
+    assert signal.distance_ahead_m(Pose(30.0, 16.0, 0.0)) is None  # looking along the kerb
+    assert signal.distance_ahead_m(Pose(30.0, 10.0, math.pi / 2)) is None  # 8 m: too far
+    with pytest.raises(SimulationError):
+        ScriptedSignal("bad", 1.0, 0.0, 0.0, 1.0, 10.0, 10.0)
