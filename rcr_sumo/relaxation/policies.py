@@ -12,14 +12,19 @@ to a crosswalk and fires for the long way round a block or when there is no way 
 
 The candidates are the regions the agent knows of whose class the task constrains (a class
 proposition occurring negatively in the original task, e.g. ``road`` in ``G !road``), not
-yet relaxed. A relaxed region stays relaxed for the episode. Each decision is kept, with the
-trigger's distances and every candidate's scores, for the logs.
+yet relaxed, on the frontier of what the agent can reach: touching the area it can walk to
+under the current task. The paper's agent only ever knew its surroundings from its LiDAR;
+scoring every crosswalk of a whole town instead relaxes them in a widening circle around
+the goal (seen on downtown: 8-50 relaxations, two of five episodes out of relaxations
+before the first step ended), while the frontier needed 2-6. A relaxed region stays
+relaxed for the episode. Each decision is kept, with the trigger's distances and every
+candidate's scores, for the logs.
 
 Which candidate: the paper relaxes the best-scoring one and plans "a new task plan that
 passes through the relaxed constraint region". When there is no plan at all, that is what
 happens here: the best one is relaxed (getting anywhere may take two relaxations, one
-crossing and then the next). When there is a plan but a long one, a relaxation that does not shorten
-it would be a violation for nothing, so the best ``trial_candidates`` are tried in rank
+crossing and then the next). When there is a plan but a long one, a relaxation that does
+not shorten it would be a violation for nothing, so the best ``trial_candidates`` are tried in rank
 order and the first that shortens the walk by ``min_gain_m`` is relaxed; if none does, the
 detour stands. Candidates found useless are not tried again until the agent has moved a few
 metres, its map has grown, or the relaxed set has changed. ``random`` relaxes a random
@@ -38,8 +43,8 @@ from rcr_sumo.ltl import Formula, to_buchi
 from rcr_sumo.planning.global_path import CostMapConfig
 from rcr_sumo.planning.route import plan_route
 from rcr_sumo.relaxation.config import RelaxationConfig
-from rcr_sumo.relaxation.rewrite import drop_constraints, negative_occurrences, relax_region
-from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate, manhattan_m, score_candidates
+from rcr_sumo.relaxation.rewrite import drop_constraints, negative_occurrences, relax_regions
+from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate, manhattan_m, score_arrays
 
 # Ground classes a task may forbid; a constraint on another proposition (e.g. ``goal``) is
 # not a region class and is never relaxed.
@@ -130,6 +135,9 @@ class RelaxationPolicy:
         self._weight = (
             self.config.weight_for_map(self.map_size_m) if self.config.uses_scores else 0.0
         )
+        self._table_of = None  # the region map the candidate table was built for
+        self._table: tuple = ()
+        self._relaxed_by_label: dict[str, list[str]] = {}
 
     @property
     def weight(self) -> float:
@@ -160,16 +168,17 @@ class RelaxationPolicy:
         d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m)
         if not self.triggered(d_robot, d_min):
             return None
-        candidates = list(self._candidates(context.transition_system))
-        if not candidates:
+        rows = self._frontier(context, self._candidate_rows(context.transition_system.region_map))
+        if rows.size == 0:
             return None
-        chosen, considered = self._choose(candidates, context.goal_xy_m)
+        chosen, considered = self._choose(rows, context.goal_xy_m)
         if not math.isinf(d_robot) and self.config.method != "random":
             chosen = self._first_that_shortens(context, considered, d_robot)
             if chosen is None:
                 return None
-        relaxed_task = relax_region(context.task, chosen.region, chosen.label)
+        relaxed_task = self._task_with(chosen)
         self.relaxed.append(chosen.region)
+        self._relaxed_by_label.setdefault(chosen.label, []).append(chosen.region)
         self.decisions.append(
             RelaxationDecision(
                 time_s=context.time_s,
@@ -179,7 +188,7 @@ class RelaxationPolicy:
                 threshold_m=self.config.threshold_m,
                 chosen=chosen,
                 candidates=tuple(considered[:CANDIDATES_KEPT_IN_LOG]),
-                candidate_count=len(candidates),
+                candidate_count=int(rows.size),
                 task_before=str(context.task),
                 task_after=str(relaxed_task),
             )
@@ -205,7 +214,7 @@ class RelaxationPolicy:
             if tried == self.trial_candidates:
                 break
             tried += 1
-            task = relax_region(context.task, candidate.region, candidate.label)
+            task = self._task_with(candidate)
             _, path = plan_route(
                 context.transition_system,
                 to_buchi(task),
@@ -219,28 +228,103 @@ class RelaxationPolicy:
             self._useless.add(candidate.region)
         return None
 
+    def _task_with(self, candidate: Candidate) -> Formula:
+        """The original task with the relaxed regions and ``candidate`` allowed.
+
+        Rebuilt from the original each time (not rewritten step by step): the automaton's
+        guards stay linear in the number of relaxed regions (see ``relax_regions``).
+        """
+        relaxed = {label: list(names) for label, names in self._relaxed_by_label.items()}
+        relaxed.setdefault(candidate.label, []).append(candidate.region)
+        return relax_regions(self.original_task, relaxed)
+
+    def _candidate_table(self, region_map) -> tuple:
+        """(candidates, names, centres, S_c) of every constrained region of a region map.
+
+        Built once per region map: the navigator keeps its RegionMap while no cell changes,
+        so successive relaxations and trigger checks reuse it.
+        """
+        if self._table_of is not region_map:
+            candidates = [
+                Candidate(region.name, region.class_name, region.centre_xy_m)
+                for region in region_map.regions
+                if region.class_name in self._classes
+            ]
+            names = np.array([c.region for c in candidates], dtype=object)
+            centres = np.array([c.centre_xy_m for c in candidates], float).reshape(-1, 2)
+            score = self.config.commonsense.score if self.config.uses_scores else None
+            s_c = np.array([score(c.label) if score else 0.0 for c in candidates], float)
+            self._table, self._table_of = (candidates, names, centres, s_c), region_map
+        return self._table
+
+    def _candidate_rows(self, region_map) -> np.ndarray:
+        """Rows of the candidate table not relaxed yet, in region-map order."""
+        names = self._candidate_table(region_map)[1]
+        if not self.relaxed:
+            return np.arange(names.size)
+        return np.flatnonzero(~np.isin(names, np.array(self.relaxed, dtype=object)))
+
+    def _frontier(self, context, rows: np.ndarray) -> np.ndarray:
+        """The candidate rows on the frontier of what the agent can reach now.
+
+        Walking from the agent's region through regions the task allows (unconstrained,
+        relaxed, or not yet seen), the constrained regions met on the way are the ones the
+        agent could enter next; a crosswalk it cannot get to is no use relaxing.
+        """
+        ts = context.transition_system
+        region_map = ts.region_map
+        index = region_map.index_of_name.get(context.start_region)
+        if index is None or rows.size == 0:
+            return rows
+        regions = region_map.regions
+        relaxed = set(self.relaxed)
+        seen, stack, frontier = {index}, [index], set()
+        while stack:
+            neighbours, _ = ts.successor_indices(stack.pop())
+            for j in neighbours:
+                if j in seen:
+                    continue
+                seen.add(j)
+                region = regions[j]
+                if region.class_name in self._classes and region.name not in relaxed:
+                    frontier.add(region.name)
+                else:
+                    stack.append(j)
+        names = self._candidate_table(region_map)[1]
+        return rows[np.isin(names[rows], np.array(sorted(frontier), dtype=object))]
+
     def _candidates(self, ts) -> Iterable[Candidate]:
-        done = set(self.relaxed)
-        for region in ts.region_map.regions:
-            label = region.class_name
-            if label in self._classes and region.name not in done:
-                yield Candidate(region.name, label, region.centre_xy_m)
+        candidates = self._candidate_table(ts.region_map)[0]
+        return [candidates[i] for i in self._candidate_rows(ts.region_map)]
 
     def _choose(
-        self, candidates: list[Candidate], goal_xy_m: tuple[float, float]
+        self, rows: np.ndarray, goal_xy_m: tuple[float, float]
     ) -> tuple[Candidate, list[ScoredCandidate]]:
+        """The best candidate, and the best few scored (enough for the log and the trials)."""
+        candidates, names, centres, s_c = self._table
         if self.config.method == "random":
-            chosen = candidates[int(self._rng.integers(len(candidates)))]
-            return chosen, []
-        scored = score_candidates(
-            candidates,
-            goal_xy_m,
-            self.map_size_m,
-            self.config.commonsense,
-            self._weight,
-            self.config.scoring,
+            return candidates[int(rows[int(self._rng.integers(rows.size))])], []
+        d_m, s_d, s_s, rank = score_arrays(
+            centres[rows], s_c[rows], goal_xy_m, self.map_size_m, self._weight, self.config.scoring
         )
-        return scored[0].candidate, scored
+        # only the top k are ordered: by (-rank, region name), as sorting them all would
+        keep = CANDIDATES_KEPT_IN_LOG + self.trial_candidates + len(self._useless)
+        k = min(keep, rows.size)
+        cutoff = np.partition(rank, rows.size - k)[rows.size - k]
+        top = np.flatnonzero(rank >= cutoff)
+        top = top[np.lexsort((names[rows[top]], -rank[top]))][:k]
+        considered = [
+            ScoredCandidate(
+                candidates[rows[i]],
+                float(d_m[i]),
+                float(s_d[i]),
+                float(s_c[rows[i]]),
+                float(s_s[i]),
+                float(rank[i]),
+            )
+            for i in top
+        ]
+        return considered[0].candidate, considered
 
 
 def planned_distance_m(context) -> float:

@@ -18,7 +18,9 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from rcr_sumo.ltl import FALSE, TRUE, Formula, to_nnf
-from rcr_sumo.ltl.syntax import conj, neg, prop
+from rcr_sumo.ltl.syntax import conj, disj, neg, prop
+
+_TEMPORAL = frozenset({"X", "F", "G", "U", "R", "W"})
 
 
 def negative_occurrences(formula: Formula) -> frozenset[str]:
@@ -132,3 +134,63 @@ def relax_region(task: Formula, region: str, label: str) -> Formula:
 def drop_constraints(task: Formula, labels: Iterable[str]) -> Formula:
     """``task`` with every constraint on the classes ``labels`` gone (full relaxation)."""
     return _rewrite_negative(task, {label: FALSE for label in labels})
+
+
+def _is_state_formula(formula: Formula) -> bool:
+    stack = [formula]
+    while stack:
+        node = stack.pop()
+        if node.op in _TEMPORAL:
+            return False
+        stack.extend(node.args)
+    return True
+
+
+def relax_regions(task: Formula, relaxed: dict[str, Iterable[str]]) -> Formula:
+    """``task`` with every region of ``relaxed`` ({class: region names}) allowed at once.
+
+    The meaning of :func:`relax_region` applied region by region, on the letters a
+    transition system produces (one class and one region name per letter), but with
+    automaton guards linear in the number of relaxed regions: a state sub-formula ``psi``
+    (no temporal operator) at positive polarity in which class ``c`` occurs negatively
+    becomes ``psi | (r1 | r2 ..) & psi[negative c := false] | ...`` (one term per class),
+    where the region-by-region rewrite gives ``psi[negative c := c & !r1 & !r2 ..]``, whose
+    DNF multiplies across classes ((n_crosswalk + 1) (n_grass + 1) (n_road + 1) cubes).
+    Negative-polarity state sub-formulas (left of ``->``) keep the region-by-region rewrite.
+    """
+    labels = {label: tuple(names) for label, names in relaxed.items() if names}
+    names = {name: FALSE for group in labels.values() for name in group}
+    if names:
+        task = _rewrite_negative(task, names)  # a task that forbade the very region
+    if _has_mixed_polarity(task, labels):
+        task = to_nnf(task)
+
+    def one_by_one(node: Formula) -> Formula:
+        out = neg(node)
+        for label, group in labels.items():
+            for name in group:
+                out = relax_region(out, name, label)
+        return out.args[0] if out.op == "!" else fold_constants(neg(out))
+
+    def rewrite(node: Formula, positive: bool) -> Formula:
+        if _is_state_formula(node):
+            if not positive:
+                return one_by_one(node)
+            negative = negative_occurrences(node)
+            hit = [label for label in labels if label in negative]
+            if not hit:
+                return node
+            allowed = [
+                conj(disj(*map(prop, labels[label])), _rewrite_negative(node, {label: FALSE}))
+                for label in hit
+            ]
+            return disj(node, *allowed)
+        if node.op == "!":
+            args = (rewrite(node.args[0], not positive),)
+        elif node.op == "->":
+            args = (rewrite(node.args[0], not positive), rewrite(node.args[1], positive))
+        else:
+            args = tuple(rewrite(arg, positive) for arg in node.args)
+        return node if args == node.args else Formula(node.op, args)
+
+    return fold_constants(rewrite(task, True))

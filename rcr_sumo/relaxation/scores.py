@@ -18,6 +18,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from enum import Enum
 
+import numpy as np
+
 from rcr_sumo.errors import InputError
 from rcr_sumo.relaxation.commonsense import CommonsenseSource
 
@@ -114,3 +116,28 @@ def score_candidates(
         scored.append(ScoredCandidate(candidate, d_m, s_d, s_c, s_s, rank))
     scored.sort(key=lambda s: (-s.rank_score, s.candidate.region))
     return scored
+
+
+def score_arrays(
+    centres_xy_m: np.ndarray,
+    commonsense_scores: np.ndarray,
+    goal_xy_m: tuple[float, float],
+    map_size_m: float,
+    weight: float,
+    scoring: Scoring = Scoring.COMBINED,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Eqs. 3-5 for many candidates at once: (d_constraint, S_d, S_s, rank score) arrays.
+
+    The same float operations as :func:`score_candidates`, so the same values bit for bit.
+    """
+    if map_size_m <= 0:
+        raise InputError(f"map size must be positive, got {map_size_m}")
+    d_m = np.abs(centres_xy_m[:, 0] - goal_xy_m[0]) + np.abs(centres_xy_m[:, 1] - goal_xy_m[1])
+    s_d = 1.0 - d_m / (2.0 * map_size_m)
+    s_s = weight * s_d + commonsense_scores
+    rank = {
+        Scoring.COMBINED: s_s,
+        Scoring.DISTANCE_ONLY: s_d,
+        Scoring.COMMONSENSE_ONLY: commonsense_scores,
+    }[scoring]
+    return d_m, s_d, s_s, rank
