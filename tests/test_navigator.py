@@ -254,23 +254,25 @@ def test_the_agent_waits_at_the_kerb_on_red_and_crosses_on_green(world_type, rou
         if label in TRAFFIC and not green:
             raise AssertionError(f"on the street on red at {report.time_s:.1f} s")
     assert steps[entries[0]][0].time_s >= 30.0
-    # it waited at the kerb: stopped, on the sidewalk, within a metre of the crosswalk
+    # it waited at the kerb: stopped on the sidewalk, the configured margin before the street
     waits = [world.trace[i + 1] for i, (r, _, _) in enumerate(steps) if r.waiting]
     kerb_y = 18.0 if route[0][1] < 20.0 else 24.0
-    assert min(abs(p.y_m - kerb_y) for p in waits) < 1.0
-    assert all(28.0 - 1.0 <= p.x_m <= 32.0 + 1.0 for p in waits[-10:])
+    assert min(abs(p.y_m - kerb_y) for p in waits) < FULL.crossing.kerb_margin_m + 1.0
+    reach_m = FULL.crossing.kerb_margin_m + 1.0
+    assert all(28.0 - reach_m <= p.x_m <= 32.0 + reach_m for p in waits[-10:])
     assert world.collisions == []
 
 
 def test_the_agent_does_not_start_on_a_green_about_to_end():
-    # green until 12 s (the agent is at the kerb at about 10 s: too late), then red till 20 s
-    world, steps = _cross([_light(green_s=12.0, red_s=8.0, offset_s=0.0)])
+    # green until 16 s (the agent is at the kerb at about 9 s: the rest of the green is too
+    # short for the walk from there, 3 m back, across), then red till 24 s
+    world, steps = _cross([_light(green_s=16.0, red_s=8.0, offset_s=0.0)])
     assert steps[-1][0].status is NavigationStatus.REACHED
     assert any(report.waiting == "signal about to change" for report, _, _ in steps)
     (entry,) = _entries(steps)
     green, left_s = steps[entry][2]
     assert green and left_s >= 6.0 / FULL.crossing.walk_speed_mps  # time for the 6 m across
-    assert steps[entry][0].time_s >= 20.0
+    assert steps[entry][0].time_s >= 24.0
 
 
 def test_an_agent_on_the_crossing_when_the_light_turns_red_keeps_going():

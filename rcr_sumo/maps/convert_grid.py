@@ -49,6 +49,9 @@ def netgenerate_args(spec: GridSpec, net_name: str) -> list[str]:
         "--crossings.guess",
         "--walkingareas",
         "--tls.guess",
+        # One lane each way at 13.9 m/s sums to 55.6 m/s at a 4-way junction, below
+        # netgenerate's default threshold (69): without this the grid gets no lights.
+        "--tls.guess.threshold", "40",
         "--seed", "1",  # nothing random is used, but fix it so runs never differ
         "--output-file", net_name,
     ]  # fmt: skip

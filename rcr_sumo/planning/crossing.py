@@ -65,7 +65,14 @@ class CrossingConfig:
     signal_margin_s: float = 2.0  # a green must last the crossing time plus this
     lookahead_m: float = 8.0  # road/crosswalk cells this far along the path are decided on
     max_crossing_m: float = 40.0  # a stretch is followed this far (a walk along a road)
-    kerb_margin_m: float = 0.5  # the waiting agent's centre stays this far before the stretch
+    # The waiting agent's centre stays this far before the stretch, out of the junction's
+    # corner: SUMO lets a turning car's body sweep over the walking area there (seen on the
+    # grid: a car's rear corner 0.5 m onto the sidewalk hit an agent waiting 0.5 m back).
+    kerb_margin_m: float = 3.0
+    # Any vehicle moving faster than this within this distance of the line and closing in on
+    # it makes the agent wait, wherever it heads (it may turn into the crossing).
+    moving_vehicle_mps: float = 0.5
+    moving_vehicle_margin_m: float = 8.0
     vehicle_range_m: float = 50.0  # vehicles this close are considered (<= SUMO's subscription)
     sample_step_m: float = 0.25  # the path is read at this spacing (half a 0.5 m cell)
     prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
@@ -84,7 +91,13 @@ class CrossingConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise PlanningError(f"CrossingConfig.{name} must be positive, got {value}")
-        for name in ("min_gap_s", "signal_margin_s", "kerb_margin_m"):
+        for name in (
+            "min_gap_s",
+            "signal_margin_s",
+            "kerb_margin_m",
+            "moving_vehicle_mps",
+            "moving_vehicle_margin_m",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise PlanningError(f"CrossingConfig.{name} must be >= 0, got {value}")
@@ -225,8 +238,16 @@ def vehicle_conflict(
     reach = np.array([c[2] for _, c in circles]) + config.clearance_m
     vx = np.array([o.vx_mps for o, _ in circles])
     vy = np.array([o.vy_mps for o, _ in circles])
-    # Cheap cut first: circles that cannot reach the line within the horizon at their speed.
     now = distance_to_polyline(np.stack([cx, cy], 1), line_xy_m)
+    # A moving vehicle this close may be turning into the crossing: its heading says little
+    # about where it goes next (seen in SUMO: turning cars hit agents the prediction cleared).
+    # Only one closing in on the line counts: a car turning away or driving off does not.
+    moving = np.hypot(vx, vy) > config.moving_vehicle_mps
+    soon = distance_to_polyline(np.stack([cx + vx * 0.5, cy + vy * 0.5], 1), line_xy_m)
+    turning_in = moving & (now < reach + config.moving_vehicle_margin_m) & (soon < now)
+    if turning_in.any():
+        return circles[int(np.argmax(turning_in))][0]
+    # Cheap cut first: circles that cannot reach the line within the horizon at their speed.
     near = now - np.hypot(vx, vy) * horizon_s < reach
     if not near.any():
         return None

@@ -286,3 +286,22 @@ def test_shipped_sources_and_licences():
     carla_licence = NETS_DIR / "town10hd" / "source" / "LICENSE-CARLA-MAPS.txt"
     assert carla_licence.read_bytes() == (CARLA_DIR / "LICENSE-CARLA-MAPS.txt").read_bytes()
     assert "CARLA" in (NETS_DIR / "town10hd" / "source" / "ATTRIBUTION").read_text()
+
+
+def test_shipped_grid_has_signalised_crossings():
+    """The grid is the fixture for waiting at pedestrian lights: its junctions have lights."""
+    import sumolib
+
+    path = str(shipped_net_files("grid").net_path)
+    net = sumolib.net.readNet(path, withInternal=True, withPedestrianConnections=True)
+    lights = net.getTrafficLights()
+    assert len(lights) >= 4
+    crossing_links = [
+        lane.getID()
+        for light in lights
+        for connections in light.getLinks().values()
+        for in_lane, out_lane, _ in connections
+        for lane in (in_lane, out_lane)
+        if lane.getEdge().getFunction() == "crossing"
+    ]
+    assert crossing_links, "pedestrian crossings must be controlled by the lights"
