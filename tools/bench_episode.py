@@ -30,8 +30,9 @@ def traffic_only(scenario_path: str, output_dir: str, duration_s: float):
     scenario = load_scenario(scenario_path)
     traffic = prepare_traffic(scenario, Path(output_dir))
     config = SumoConfig(step_length_s=scenario.step_length_s, seed=scenario.seed)
-    return run_traffic_only(scenario.net.net_path, traffic, duration_s, config,
-                            cache_dir=Path(output_dir) / "sumo")
+    return run_traffic_only(
+        scenario.net.net_path, traffic, duration_s, config, cache_dir=Path(output_dir) / "sumo"
+    )
 
 
 def with_time_limit(scenario_path: str, duration_s: float, folder: Path) -> str:
@@ -58,8 +59,10 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=300.0)
     parser.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2])
     args = parser.parse_args()
-    print("| episode | outcome | simulated [s] | steps | episode loop wall [s] | SUMO alone wall [s] "
-          "| ratio wall | ratio CPU | ms/step agent | peak RSS [MiB] |")
+    print(
+        "| episode | outcome | simulated [s] | steps | episode loop wall [s] | SUMO alone wall [s] "
+        "| ratio wall | ratio CPU | ms/step agent | peak RSS [MiB] |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         scenario_path = with_time_limit(args.scenario, args.duration, Path(tmp))
@@ -73,11 +76,13 @@ def main() -> None:
             alone = run_in_worker(traffic_only, scenario_path, out, outcome.time_s).value
             steps = max(outcome.steps, 1)
             agent_ms = (outcome.loop_wall_s - alone.wall_s) / steps * 1000
-            print(f"| {episode} | {outcome.reason} | {outcome.time_s:.1f} | {outcome.steps} "
-                  f"| {outcome.loop_wall_s:.2f} | {alone.wall_s:.2f} "
-                  f"| {outcome.loop_wall_s / alone.wall_s:.2f} "
-                  f"| {outcome.loop_cpu_s / alone.cpu_s:.2f} | {agent_ms:.2f} "
-                  f"| {ran.peak_rss_mib:.0f} |")
+            print(
+                f"| {episode} | {outcome.reason} | {outcome.time_s:.1f} | {outcome.steps} "
+                f"| {outcome.loop_wall_s:.2f} | {alone.wall_s:.2f} "
+                f"| {outcome.loop_wall_s / alone.wall_s:.2f} "
+                f"| {outcome.loop_cpu_s / alone.cpu_s:.2f} | {agent_ms:.2f} "
+                f"| {ran.peak_rss_mib:.0f} |"
+            )
 
 
 if __name__ == "__main__":
