@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
+from rcr_sumo.errors import SimulationError
 from rcr_sumo.maps.semantic_map import SemanticMap
 
 
@@ -69,6 +70,42 @@ def unicycle_step(pose: Pose, speed_mps: float, yaw_rate_radps: float, dt_s: flo
     y = pose.y_m + speed_mps * math.sin(pose.yaw_rad) * dt_s
     yaw = math.remainder(pose.yaw_rad + yaw_rate_radps * dt_s, math.tau)
     return Pose(x, y, yaw)
+
+
+class UnicycleAgent:
+    """The agent's body as every world keeps it: its pose, the last command, unicycle motion.
+
+    A world sets ``_pose``, ``_command``, ``_speed_mps`` and ``_yaw_rate_radps`` when it
+    starts; each step it computes :meth:`_commanded_pose`, puts the agent there, and calls
+    :meth:`_moved_to`.
+    """
+
+    _pose: Pose
+    _command: tuple[float, float]
+    _speed_mps: float
+    _yaw_rate_radps: float
+
+    def agent_pose(self) -> Pose:
+        return self._pose
+
+    def agent_speed_mps(self) -> float:
+        return self._speed_mps
+
+    def agent_yaw_rate_radps(self) -> float:
+        return self._yaw_rate_radps
+
+    def apply_command(self, speed_mps: float, yaw_rate_radps: float) -> None:
+        if not (math.isfinite(speed_mps) and math.isfinite(yaw_rate_radps)):
+            raise SimulationError(f"command ({speed_mps}, {yaw_rate_radps}) is not finite")
+        self._command = (float(speed_mps), float(yaw_rate_radps))
+
+    def _commanded_pose(self, dt_s: float) -> Pose:
+        speed, yaw_rate = self._command
+        return unicycle_step(self._pose, speed, yaw_rate, dt_s)
+
+    def _moved_to(self, pose: Pose) -> None:
+        self._pose = pose
+        self._speed_mps, self._yaw_rate_radps = self._command
 
 
 @dataclass(frozen=True)

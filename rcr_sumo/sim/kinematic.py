@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from rcr_sumo.errors import SimulationError
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
-from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose, unicycle_step
+from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose, UnicycleAgent
 
 
 @dataclass(frozen=True)
@@ -113,7 +113,7 @@ class ScriptedSignal:
 
 
 @dataclass
-class KinematicWorld:
+class KinematicWorld(UnicycleAgent):
     """A unicycle agent on a semantic map among scripted movers (implements ``World``)."""
 
     ground_map: SemanticMap
@@ -136,25 +136,9 @@ class KinematicWorld:
     def time_s(self) -> float:
         return self._time_s
 
-    def agent_pose(self) -> Pose:
-        return self._pose
-
-    def agent_speed_mps(self) -> float:
-        return self._speed_mps
-
-    def agent_yaw_rate_radps(self) -> float:
-        return self._yaw_rate_radps
-
-    def apply_command(self, speed_mps: float, yaw_rate_radps: float) -> None:
-        if not (math.isfinite(speed_mps) and math.isfinite(yaw_rate_radps)):
-            raise SimulationError(f"command ({speed_mps}, {yaw_rate_radps}) is not finite")
-        self._command = (float(speed_mps), float(yaw_rate_radps))
-
     def step(self) -> None:
         """Euler step of the unicycle, same discretisation as the DWA's rollouts."""
-        speed, yaw_rate = self._command
-        self._pose = unicycle_step(self._pose, speed, yaw_rate, self.config.dt_s)
-        self._speed_mps, self._yaw_rate_radps = speed, yaw_rate
+        self._moved_to(self._commanded_pose(self.config.dt_s))
         self._time_s += self.config.dt_s
         self.visited_labels.append(self._label_under_agent())
         self.trace.append(self._pose)

@@ -60,7 +60,12 @@ from shapely.ops import unary_union
 
 from rcr_sumo.errors import InputError, SimulationError
 from rcr_sumo.maps.semantic_map import SemanticMap
-from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose, unicycle_step
+from rcr_sumo.sim.interface import (  # unicycle_step: re-exported for older imports
+    MovingObstacle,
+    PedestrianSignal,
+    Pose,
+    UnicycleAgent,
+)
 from rcr_sumo.sim.safety import SafetyConfig, SafetyReport, check_safety
 from rcr_sumo.sim.traffic import TrafficFiles
 from rcr_sumo.sumo_tools import binary
@@ -459,7 +464,7 @@ def sumo_command(
     return args
 
 
-class SumoWorld:
+class SumoWorld(UnicycleAgent):
     """An agent among SUMO traffic (implements ``rcr_sumo.sim.interface.World``).
 
     Use as a context manager::
@@ -602,33 +607,17 @@ class SumoWorld:
     def dt_s(self) -> float:
         return self.config.step_length_s
 
-    def agent_pose(self) -> Pose:
-        return self._pose
-
-    def agent_speed_mps(self) -> float:
-        return self._speed_mps
-
-    def agent_yaw_rate_radps(self) -> float:
-        return self._yaw_rate_radps
-
-    def apply_command(self, speed_mps: float, yaw_rate_radps: float) -> None:
-        if not (math.isfinite(speed_mps) and math.isfinite(yaw_rate_radps)):
-            raise SimulationError(f"command ({speed_mps}, {yaw_rate_radps}) is not finite")
-        self._command = (float(speed_mps), float(yaw_rate_radps))
-
     def step(self) -> None:
         """Integrate the command, move the person there, advance SUMO by one step."""
         self._require_open()
         began = time.perf_counter()
-        speed, yaw_rate = self._command
-        pose = unicycle_step(self._pose, speed, yaw_rate, self.config.step_length_s)
+        pose = self._commanded_pose(self.config.step_length_s)
         placing = time.perf_counter()
         self._place(pose)
         stepping = time.perf_counter()
         self._simulation_step()
         stepped = time.perf_counter()
-        self._pose = pose
-        self._speed_mps, self._yaw_rate_radps = speed, yaw_rate
+        self._moved_to(pose)
         self._check_placement()
         timings = self.step_timings_s
         timings["sumo_step"] += stepped - stepping
