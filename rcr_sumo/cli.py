@@ -22,6 +22,8 @@ COMMANDS = {
     "map": "map",
     "ltl2ba": "ltl2ba",
     "run": "run",
+    "eval": "eval",
+    "analyze": "analyze",
 }
 
 EXIT_USER_ERROR = 2

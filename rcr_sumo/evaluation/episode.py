@@ -406,6 +406,29 @@ def run_episode_isolated(
     )
 
 
+def run_episode_retrying(
+    request: EpisodeRequest, timeout_s: float = 3600.0, retries: int = 1
+) -> EpisodeOutcome:
+    """:func:`run_episode_isolated`, run again up to ``retries`` times if its worker died.
+
+    libsumo occasionally segfaults in a run that repeats cleanly (seen in batches of two
+    parallel workers); a batch should not lose the episode to that. A crash that repeats is
+    recorded as the failed episode it is, with every failure in its reason.
+    """
+    failures = []
+    while True:
+        outcome = run_episode_isolated(request, timeout_s)
+        if not outcome.crashed or len(failures) >= retries:
+            break
+        failures.append(outcome.reason)
+    if failures:
+        reason = (
+            f"{outcome.reason} (after {len(failures)} crashed attempt(s): {'; '.join(failures)})"
+        )
+        outcome = replace(outcome, reason=reason)
+    return outcome
+
+
 def _run_in_worker(request: EpisodeRequest, progress: bool) -> EpisodeOutcome:
     return run_episode(request, print_progress if progress else None)
 

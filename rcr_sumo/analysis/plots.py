@@ -1,0 +1,174 @@
+"""Figures of a set of episodes: the paper's Fig. 7 per map, and trajectory overlays.
+
+Fig. 7 (paper): (a) success rate per method; (b) violation distance per constrained class
+per method, once summed over road + crosswalk + grass and once for the road alone (the
+class that matters most among traffic). Files only (matplotlib's Agg backend).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rcr_sumo.analysis.tables import table1
+from rcr_sumo.errors import RcrError
+from rcr_sumo.maps.nets import resolve_net
+from rcr_sumo.maps.rasterise import cached_semantic_map
+from rcr_sumo.maps.render import draw_scale_bar, draw_semantic_map
+from rcr_sumo.maps.semantic_map import SemanticMap
+
+CLASS_COLOURS = {"road": "#7a7a7a", "crosswalk": "#e8c547", "grass": "#5aa05a"}
+METHOD_COLOURS = ("#1f5fd1", "#d1491f", "#2a9d4a", "#8e44ad", "#c0392b", "#16a085")
+TRAJECTORY_MARGIN_M = 20.0
+# Where map folders are looked for, in order: ./nets (a checkout), the repository's nets.
+NETS_DIRS = (Path("nets"), Path(__file__).resolve().parents[2] / "nets")
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only; never open a window
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, output: Path) -> Path:
+    output.parent.mkdir(parents=True, exist_ok=True)
+    partial = output.with_name(f".{output.stem}.partial.png")
+    fig.savefig(partial, dpi=120)
+    partial.replace(output)  # a reader never sees half a PNG
+    return output
+
+
+def _safe_name(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in text) or "map"
+
+
+def figure7(table: pd.DataFrame, map_name: str, output: str | Path) -> Path:
+    """Fig. 7 of one map from its :func:`table1` rows: success, violations (all, road)."""
+    plt = _pyplot()
+    rows = table[table["map"] == map_name]
+    methods = list(rows["method"])
+    x = np.arange(len(methods))
+    fig, (ax_a, ax_b, ax_c) = plt.subplots(1, 3, figsize=(13, 4))
+    try:
+        ax_a.bar(x, rows["success_pct"].fillna(0.0), color="#1f5fd1")
+        ax_a.set_ylim(0, 105)
+        ax_a.set_ylabel("success rate [%]")
+        ax_a.set_title("(a) success rate")
+        bottom = np.zeros(len(methods))
+        for label, colour in CLASS_COLOURS.items():
+            metres = rows[f"{label}_m"].fillna(0.0).to_numpy(dtype=float)
+            ax_b.bar(x, metres, bottom=bottom, color=colour, label=label)
+            bottom += metres
+        ax_b.set_ylabel("violation distance per episode [m]")
+        ax_b.set_title("(b) violations: road + crosswalk + grass")
+        ax_b.legend(frameon=False, fontsize=8)
+        ax_c.bar(x, rows["road_m"].fillna(0.0), color=CLASS_COLOURS["road"])
+        ax_c.set_ylabel("road distance per episode [m]")
+        ax_c.set_title("(b) violations: road only")
+        for ax in (ax_a, ax_b, ax_c):
+            ax.set_xticks(x, methods, rotation=20)
+        n = ", ".join(f"{m} {int(k)}" for m, k in zip(methods, rows["n_episodes"], strict=True))
+        fig.suptitle(f"{map_name}: episodes per method: {n}", fontsize=9)
+        fig.tight_layout()
+        return _save(fig, Path(output))
+    finally:
+        plt.close(fig)
+
+
+def map_for(map_name: str) -> SemanticMap | None:
+    """The semantic map of a net in ``nets/`` (rasterised once, then cached), or None when
+    that net is not on this machine (logs analysed away from the checkout)."""
+    for nets_dir in NETS_DIRS:
+        try:
+            net = resolve_net(map_name, nets_dir=nets_dir)
+        except RcrError:
+            continue
+        try:
+            return cached_semantic_map(net)
+        except RcrError:
+            return None
+    return None
+
+
+def trajectories(
+    steps: pd.DataFrame,
+    episodes: pd.DataFrame,
+    map_name: str,
+    output: str | Path,
+    semantic: SemanticMap | None = None,
+) -> Path:
+    """Every episode of one map drawn over its semantic map, one colour per method;
+    start (circle) and goal reached (star) or not (cross)."""
+    plt = _pyplot()
+    on_map = episodes[episodes["map"] == map_name]
+    methods = sorted(on_map["method"].unique(), key=str)
+    colour = {m: METHOD_COLOURS[i % len(METHOD_COLOURS)] for i, m in enumerate(methods)}
+    fig, ax = plt.subplots(figsize=(9, 8))
+    try:
+        if semantic is not None:
+            draw_semantic_map(ax, semantic, legend=False, scale_bar=False)
+        points = _draw_paths(ax, steps, on_map, colour)
+        for method in methods:
+            ax.plot([], [], color=colour[method], lw=2, label=method)
+        if len(points):
+            low = points.min(axis=0) - TRAJECTORY_MARGIN_M
+            high = points.max(axis=0) + TRAJECTORY_MARGIN_M
+            ax.set_xlim(low[0], high[0])
+            ax.set_ylim(low[1], high[1])
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        if semantic is not None:
+            draw_scale_bar(ax, semantic.resolution_m)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8)
+        ax.set_title(f"{map_name}: {len(on_map)} episodes", fontsize=10)
+        fig.tight_layout()
+        return _save(fig, Path(output))
+    finally:
+        plt.close(fig)
+
+
+def _draw_paths(ax, steps: pd.DataFrame, episodes: pd.DataFrame, colour: dict) -> np.ndarray:
+    wanted = steps[steps["episode_id"].isin(set(episodes["episode_id"]))]
+    by_episode = dict(tuple(wanted.groupby("episode_id", sort=False)))
+    reached = episodes["success"].astype("boolean").fillna(False).astype(bool)
+    drawn = []
+    for (_, episode), success in zip(episodes.iterrows(), reached, strict=True):
+        path = by_episode.get(episode["episode_id"])
+        if path is None or path.empty:
+            continue
+        xy = path[["x_m", "y_m"]].to_numpy(dtype=float)
+        c = colour[episode["method"]]
+        ax.plot(xy[:, 0], xy[:, 1], color=c, lw=1.0, alpha=0.7)
+        ax.plot(*xy[0], "o", color="white", mec=c, ms=5)
+        ax.plot(*xy[-1], "*" if success else "x", color=c, ms=9 if success else 6)
+        drawn.append(xy)
+    return np.vstack(drawn) if drawn else np.zeros((0, 2))
+
+
+def write_plots(
+    episodes: pd.DataFrame, steps: pd.DataFrame, folder: str | Path, *, over: str = "all"
+) -> list[Path]:
+    """``fig7-<map>.png`` and ``trajectories-<map>.png`` per map, in ``folder``."""
+    folder = Path(folder)
+    table = table1(episodes, over=over)
+    written = []
+    complete = episodes[episodes["complete"].astype(bool)]
+    for map_name in sorted(table["map"].unique(), key=str):
+        name = _safe_name(str(map_name))
+        written.append(figure7(table, map_name, folder / f"fig7-{name}.png"))
+        written.append(
+            trajectories(
+                steps,
+                complete,
+                map_name,
+                folder / f"trajectories-{name}.png",
+                semantic=map_for(str(map_name)),
+            )
+        )
+    return written
