@@ -746,7 +746,10 @@ class SumoWorld(UnicycleAgent):
     def _place(self, pose: Pose) -> None:
         keep_route = self._keep_route_for(pose)
         try:
-            if keep_route == KEEP_ROUTE_FREE_HOME and self._keep_route != KEEP_ROUTE_FREE_HOME:
+            # Leaving a lane SUMO put the person on (keepRoute 6 or 0), for any other mode:
+            # the home route first. Switching 6 <-> 0 directly (a walk along a crosswalk into
+            # the road, as full relaxation does) segfaulted libsumo in its next step.
+            if self._keep_route != KEEP_ROUTE_FREE_HOME and keep_route != self._keep_route:
                 self._return_home()
             libsumo.person.moveToXY(
                 AGENT_PERSON_ID, "", pose.x_m, pose.y_m, sumo_angle_deg(pose.yaw_rad),
