@@ -502,6 +502,8 @@ class SumoWorld(UnicycleAgent):
         self._yaw_rate_radps = 0.0
         self._start_time_s = 0.0
         self._sumo_time_s = 0.0  # after the last step; read once per step
+        self._obstacles: list[MovingObstacle] = []  # vehicles around, as of _obstacles_at_s
+        self._obstacles_at_s = math.nan
         self._keep_route = KEEP_ROUTE_FREE_HOME
         self._signal_links: dict[str, list[tuple[str, int]]] = {}
         self.max_placement_error_m = 0.0
@@ -788,12 +790,17 @@ class SumoWorld(UnicycleAgent):
             self.placement_misses += 1
 
     def _subscribed_obstacles(self) -> list[MovingObstacle]:
-        results = libsumo.person.getContextSubscriptionResults(AGENT_PERSON_ID)
-        position, angle, speed, length, width = _VEHICLE_VARIABLES
-        return [
-            vehicle_obstacle(vid, v[position], v[angle], v[speed], v[length], v[width])
-            for vid, v in sorted(results.items())
-        ]
+        # The navigator, the safety check and the recorder each ask every step: convert
+        # SUMO's subscription results once per SUMO step.
+        if self._obstacles_at_s != self._sumo_time_s:
+            results = libsumo.person.getContextSubscriptionResults(AGENT_PERSON_ID)
+            position, angle, speed, length, width = _VEHICLE_VARIABLES
+            self._obstacles = [
+                vehicle_obstacle(vid, v[position], v[angle], v[speed], v[length], v[width])
+                for vid, v in sorted(results.items())
+            ]
+            self._obstacles_at_s = self._sumo_time_s
+        return self._obstacles
 
     def _within(self, obstacles: Sequence[MovingObstacle], range_m: float) -> list[MovingObstacle]:
         # a plain loop: a handful of vehicles is cheaper than numpy's call overhead
