@@ -8,6 +8,7 @@ at all, every incomplete log, every duplicate and every mix of versions is a lin
 
 from __future__ import annotations
 
+import json
 import math
 from collections import defaultdict
 from collections.abc import Iterable
@@ -17,24 +18,14 @@ from pathlib import Path
 import pandas as pd
 
 from rcr_sumo.errors import RecordingError
+from rcr_sumo.recording import schemas
 from rcr_sumo.recording.mcap_log import DISTANCE_LABELS, PARTIAL_SUFFIX
 from rcr_sumo.recording.reader import EpisodeLog, read_episode_log
 
 VIOLATION_LABELS = ("road", "crosswalk", "grass")  # the constrained classes of Table 1
 VERSION_KEYS = ("rcr_sumo_version", "log_format_version", "scenario_schema_version")
-STEP_COLUMNS = (
-    "episode_id",
-    "step",
-    "t_s",
-    "x_m",
-    "y_m",
-    "yaw_rad",
-    "speed_mps",
-    "v_mps",
-    "omega_radps",
-    "label",
-    "nearest_vehicle_m",
-)
+# The step message's fields, as the log's schema defines them, after the episode's id.
+STEP_COLUMNS = ("episode_id", *json.loads(schemas.STEP.schema_json)["properties"])
 RELAXATION_COLUMNS = (
     "episode_id",
     "t_s",
