@@ -27,7 +27,6 @@ so no Python loop visits cells; the loop is over map elements only.
 from __future__ import annotations
 
 import hashlib
-import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -358,7 +357,6 @@ def rasterise_net(
     margin_m: float = DEFAULT_MARGIN_M,
 ) -> SemanticMap:
     """The semantic map of a net folder at ``resolution_m``."""
-    started = time.perf_counter()
     elements = load_elements(net_files)
     metadata = {
         "net": net_files.name,
@@ -366,9 +364,7 @@ def rasterise_net(
         "poly_file": net_files.poly_path.name if net_files.poly_path else None,
         "source_digest": source_digest(net_files),
     }
-    semantic = rasterise_elements(elements, resolution_m, margin_m=margin_m, metadata=metadata)
-    semantic.metadata["rasterise_s"] = round(time.perf_counter() - started, 3)
-    return semantic
+    return rasterise_elements(elements, resolution_m, margin_m=margin_m, metadata=metadata)
 
 
 def source_digest(net_files: NetFiles) -> str:
