@@ -68,6 +68,10 @@ class AgentMap:
         out[inside] = self._labels[row[inside], col[inside]]
         return out
 
+    def labels_of_cells(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Labels seen so far in grid cells (live, like :meth:`label_at`)."""
+        return self._labels[rows, cols]
+
     @property
     def semantic_map(self) -> SemanticMap:
         """The map as seen so far (cached until something new is seen)."""

@@ -22,7 +22,9 @@ tests/sim/test_sumo_bridge.py):
     includes a junction's interior off its crossings: keepRoute 6 there maps the person onto
     curved internal lanes up to 0.5 m away, so vehicles inside a junction do not see it;
 - after leaving a road or crossing, its route is reset to the home edge, otherwise
-  keepRoute 3 snaps it up to 2.8 m towards the ends of the road edge it was mapped onto.
+  keepRoute 3 snaps it up to 2.8 m towards the ends of the road edge it was mapped onto;
+  on a crossing it is reset before every move (see :meth:`SumoWorld._place` for the
+  segfaults this avoids).
 
 SUMO then has the person where the bridge put it: 0 cm over long walks on grid and
 downtown, at most 11 cm (one step of 90 000, at a bend of a road lane's polyline, keepRoute
@@ -81,6 +83,8 @@ WAITING_S = 1.0e7  # the home stage's wait: longer than any episode
 # (half the longest vehicle SUMO defines by default, a 16.5 m trailer, plus slack)
 SUBSCRIPTION_MARGIN_M = 10.0
 STREETS_FORMAT_VERSION = 1
+# how near a crossing's ends the person is placed from a fresh home route (SumoWorld._place)
+CROSSING_END_ZONE_M = 1.5
 
 # person.moveToXY keepRoute codes (bit 0 keep route, bit 1 leave the lanes, bit 2 any lane)
 KEEP_ROUTE_SNAP = 0
@@ -380,6 +384,16 @@ class _StreetIndex:
         self._last_point = (x_m, y_m, found)
         return found
 
+    def near_crossing_end(self, x_m: float, y_m: float) -> bool:
+        """Whether the point on a crossing is within :data:`CROSSING_END_ZONE_M` of either
+        end of its centre line, where SUMO maps a person onto the walking area next to it."""
+        index = self.crossing_at(x_m, y_m)
+        if index is None:
+            return False
+        line = self.geometry.crossing_lines[index]
+        along_m = line.project(Point(x_m, y_m))
+        return along_m < CROSSING_END_ZONE_M or along_m > line.length - CROSSING_END_ZONE_M
+
     def on_road(self, x_m: float, y_m: float) -> bool:
         return self._roads is not None and bool(contains_xy(self._roads, x_m, y_m))
 
@@ -425,17 +439,72 @@ def yaw_from_sumo_angle(angle_deg: float) -> float:
 
 def vehicle_obstacle(
     vehicle_id: str, front_xy_m: tuple[float, float], angle_deg: float, speed_mps: float,
-    length_m: float, width_m: float,
+    length_m: float, width_m: float, rear_xy_m: tuple[float, float] | None = None,
 ) -> MovingObstacle:
-    """A vehicle as an oriented box: SUMO's position is its front bumper's centre."""
+    """A vehicle as an oriented box: SUMO's position is its front bumper's centre.
+
+    Without ``rear_xy_m`` the box lies along SUMO's angle. With it (where the front was one
+    length ago, see :class:`_VehicleTrails`) the box spans front to rear: SUMO's angle is
+    the lane's at the front bumper, so on a junction's tight turn a box along it swings the
+    car's rear out over the kerb, where the real body cuts the turn's inside.
+    """
     yaw = yaw_from_sumo_angle(angle_deg)
     ux, uy = math.cos(yaw), math.sin(yaw)
-    x = front_xy_m[0] - ux * length_m / 2
-    y = front_xy_m[1] - uy * length_m / 2
+    heading = yaw
+    if rear_xy_m is None:
+        x = front_xy_m[0] - ux * length_m / 2
+        y = front_xy_m[1] - uy * length_m / 2
+    else:
+        x = (front_xy_m[0] + rear_xy_m[0]) / 2
+        y = (front_xy_m[1] + rear_xy_m[1]) / 2
+        heading = math.atan2(front_xy_m[1] - rear_xy_m[1], front_xy_m[0] - rear_xy_m[0])
     return MovingObstacle(
         vehicle_id, x, y, speed_mps * ux, speed_mps * uy,
-        heading_rad=yaw, length_m=length_m, width_m=width_m,
+        heading_rad=heading, length_m=length_m, width_m=width_m,
     )
+
+
+class _VehicleTrails:
+    """Where each vehicle's front bumper has been lately, to place its rear on its path."""
+
+    def __init__(self, spacing_m: float = 0.25):
+        self._spacing_m = spacing_m
+        self._trails: dict[str, list[tuple[float, float]]] = {}  # newest last
+
+    def update(self, fronts: dict[str, tuple[float, float]], keep_m: dict[str, float]) -> None:
+        """Record this step's fronts; forget vehicles not seen now; keep ``keep_m`` of each."""
+        trails = {}
+        for vid, front in fronts.items():
+            trail = self._trails.get(vid, [])
+            if not trail or math.dist(trail[-1], front) >= self._spacing_m:
+                trail.append(front)
+            _trim(trail, keep_m[vid])
+            trails[vid] = trail
+        self._trails = trails
+
+    def rear(self, vid: str, front: tuple[float, float], length_m: float):
+        """The point ``length_m`` behind ``front`` along the trail; None if it is shorter."""
+        walked_m, previous = 0.0, front
+        for point in reversed(self._trails.get(vid, ())):
+            step_m = math.dist(previous, point)
+            if walked_m + step_m >= length_m and step_m > 0:
+                t = (length_m - walked_m) / step_m
+                return (
+                    previous[0] + t * (point[0] - previous[0]),
+                    previous[1] + t * (point[1] - previous[1]),
+                )
+            walked_m, previous = walked_m + step_m, point
+        return None
+
+
+def _trim(trail: list[tuple[float, float]], keep_m: float) -> None:
+    """Drop the oldest points beyond the first one ``keep_m`` behind the newest."""
+    walked_m = 0.0
+    for i in range(len(trail) - 1, 0, -1):
+        walked_m += math.dist(trail[i], trail[i - 1])
+        if walked_m >= keep_m:
+            del trail[: i - 1]
+            return
 
 
 # --------------------------------------------------------------------------- the world
@@ -504,6 +573,7 @@ class SumoWorld(UnicycleAgent):
         self._sumo_time_s = 0.0  # after the last step; read once per step
         self._obstacles: list[MovingObstacle] = []  # vehicles around, as of _obstacles_at_s
         self._obstacles_at_s = math.nan
+        self._trails = _VehicleTrails()
         self._keep_route = KEEP_ROUTE_FREE_HOME
         self._signal_links: dict[str, list[tuple[str, int]]] = {}
         self.max_placement_error_m = 0.0
@@ -711,16 +781,24 @@ class SumoWorld(UnicycleAgent):
         return libsumo.person.getLaneID(AGENT_PERSON_ID)
 
     def all_vehicles(self) -> list[MovingObstacle]:
-        """Every vehicle in the simulation, read one by one (slow: for checks only)."""
+        """Every vehicle in the simulation, read one by one (slow: for checks only).
+
+        Those near the agent get their rear from the trail kept for them (as in
+        :meth:`nearby_obstacles`); the others lie along SUMO's angle.
+        """
         self._require_open()
+        self._subscribed_obstacles()  # brings the trails up to this step
         vehicle = libsumo.vehicle
-        return [
-            vehicle_obstacle(
-                vid, vehicle.getPosition(vid), vehicle.getAngle(vid), vehicle.getSpeed(vid),
-                vehicle.getLength(vid), vehicle.getWidth(vid),
+        obstacles = []
+        for vid in vehicle.getIDList():
+            front, length_m = vehicle.getPosition(vid), vehicle.getLength(vid)
+            obstacles.append(
+                vehicle_obstacle(
+                    vid, front, vehicle.getAngle(vid), vehicle.getSpeed(vid), length_m,
+                    vehicle.getWidth(vid), self._trails.rear(vid, front, length_m),
+                )
             )
-            for vid in vehicle.getIDList()
-        ]
+        return obstacles
 
     def safety_report(self, near_miss_margin_m: float = 1.0) -> SafetyReport:
         """The agent's disc (``agent_radius_m``) against every vehicle in subscription range.
@@ -748,10 +826,20 @@ class SumoWorld(UnicycleAgent):
     def _place(self, pose: Pose) -> None:
         keep_route = self._keep_route_for(pose)
         try:
-            # Leaving a lane SUMO put the person on (keepRoute 6 or 0), for any other mode:
-            # the home route first. Switching 6 <-> 0 directly (a walk along a crosswalk into
-            # the road, as full relaxation does) segfaulted libsumo in its next step.
-            if self._keep_route != KEEP_ROUTE_FREE_HOME and keep_route != self._keep_route:
+            # From the home route: any change of mode away from keepRoute 6 or 0, and every
+            # keepRoute 0 move within CROSSING_END_ZONE_M of a crossing's ends. Without,
+            # libsumo segfaulted in its next step on downtown: switching 6 <-> 0 directly (a
+            # walk along a crosswalk into the road, as full relaxation does), and a keepRoute
+            # 0 move from the route the previous one made (walking area, crossing, walking
+            # area) as the person stepped off the crossing onto the walking area. Not on the
+            # rest of a crossing: from a fresh home route every step, vehicles drove through
+            # a person standing in a crossing's middle.
+            near_end = keep_route == KEEP_ROUTE_SNAP and self._index.near_crossing_end(
+                pose.x_m, pose.y_m
+            )
+            if self._keep_route != KEEP_ROUTE_FREE_HOME and (
+                keep_route != self._keep_route or near_end
+            ):
                 self._return_home()
             libsumo.person.moveToXY(
                 AGENT_PERSON_ID, "", pose.x_m, pose.y_m, sumo_angle_deg(pose.yaw_rad),
@@ -795,8 +883,16 @@ class SumoWorld(UnicycleAgent):
         if self._obstacles_at_s != self._sumo_time_s:
             results = libsumo.person.getContextSubscriptionResults(AGENT_PERSON_ID)
             position, angle, speed, length, width = _VEHICLE_VARIABLES
+            trails = self._trails
+            trails.update(
+                {vid: v[position] for vid, v in results.items()},
+                {vid: v[length] for vid, v in results.items()},
+            )
             self._obstacles = [
-                vehicle_obstacle(vid, v[position], v[angle], v[speed], v[length], v[width])
+                vehicle_obstacle(
+                    vid, v[position], v[angle], v[speed], v[length], v[width],
+                    trails.rear(vid, v[position], v[length]),
+                )
                 for vid, v in sorted(results.items())
             ]
             self._obstacles_at_s = self._sumo_time_s

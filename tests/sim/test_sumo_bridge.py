@@ -28,6 +28,7 @@ from rcr_sumo.sim.sumo_bridge import (
     StreetGeometry,
     SumoConfig,
     SumoWorld,
+    _VehicleTrails,
     home_net,
     sumo_angle_deg,
     vehicle_obstacle,
@@ -103,6 +104,32 @@ def test_world_protocol_and_conversions():
         SumoConfig(step_length_s=0.0)
     with pytest.raises(SimulationError):
         SumoConfig(pedestrian_model="nonsense")
+
+
+def test_a_turning_cars_rear_follows_its_path_not_its_angle():
+    # the front came north up x = 0, then turned east on a tight curve (radius 2 m) to
+    # (2, 2): SUMO's angle is east, but the car's rear is still on the northbound part
+    trails = _VehicleTrails(spacing_m=0.1)
+    path = [(0.0, y) for y in np.arange(-6.0, 0.0, 0.1)]
+    path += [(2 - 2 * math.cos(a), 2 * math.sin(a)) for a in np.linspace(0, math.pi / 2, 30)]
+    for front in path:
+        trails.update({"car": front}, {"car": 4.0})
+    front = path[-1]
+    rear = trails.rear("car", front, 4.0)
+    # 4 m back along the trail: the quarter circle is pi m long, the rest on x = 0
+    assert rear == pytest.approx((0.0, -(4.0 - math.pi)), abs=0.05)
+    car = vehicle_obstacle("car", front, 90.0, 3.0, 4.0, 1.8, rear)
+    assert (car.x_m, car.y_m) == pytest.approx(((front[0] + rear[0]) / 2, (front[1] + rear[1]) / 2))
+    assert car.heading_rad == pytest.approx(math.atan2(front[1] - rear[1], front[0] - rear[0]))
+    assert (car.vx_mps, car.vy_mps) == pytest.approx((3.0, 0.0))  # moving the way it faces
+    # along SUMO's angle the rear would swing out to (-2, 2), over the kerb west of x = 0
+    swung = vehicle_obstacle("car", front, 90.0, 3.0, 4.0, 1.8)
+    assert swung.x_m == pytest.approx(0.0) and car.x_m > 0.9
+    # a trail shorter than the car: no rear (the box lies along SUMO's angle); forgotten
+    # once the vehicle leaves the subscription
+    assert trails.rear("car", front, 40.0) is None
+    trails.update({}, {})
+    assert trails.rear("car", front, 4.0) is None
 
 
 def test_home_net_changes_nothing_but_the_home_edge(cache_dir):
