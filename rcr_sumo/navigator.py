@@ -8,8 +8,11 @@
    such as ``F(a & F b)`` keeps the progress it made; a violated task shows up as an empty
    state set);
 3. replans (regions -> transition system -> product search -> grid path) when there is no
-   plan yet, the task changed, or the map changed where the plan runs (at once if the change
-   is close, otherwise at most every ``min_replan_interval_s``);
+   plan yet, the task changed, or newly seen ground contradicts the plan: a cell next to the
+   path left that is void, a building, or of a class the task constrains (at once if it is
+   close, otherwise at most every ``min_replan_interval_s``). Ground that only confirms the
+   plan (a sidewalk where the optimistic map assumed one could walk) waits for the periodic
+   replan (``periodic_replan_s``), which picks up shortcuts;
 4. asks the optional :class:`TaskPolicy` whether to change the task after each plan (the
    relaxation stage plugs in here: it sees the plan or the "no plan" reason, and may return
    a relaxed formula, which is planned for at once);
@@ -36,7 +39,7 @@ import numpy as np
 
 from rcr_sumo.errors import PlanningError
 from rcr_sumo.ltl import BuchiAutomaton, Formula, parse, to_buchi
-from rcr_sumo.maps.semantic_map import SemanticMap
+from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.planning.crossing import (
     CrossingConfig,
     CrossingDecision,
@@ -65,6 +68,7 @@ from rcr_sumo.planning.task_plan import (
 )
 from rcr_sumo.regions.growing import RegionConfig, RegionGrower, RegionMap, split_instances
 from rcr_sumo.regions.transition_system import TransitionSystem, build_transition_system
+from rcr_sumo.relaxation.rewrite import negative_occurrences
 from rcr_sumo.sim.interface import World
 from rcr_sumo.sim.perception import SemanticLidar, SensorConfig
 
@@ -85,7 +89,12 @@ class NavigatorConfig:
     sensor: SensorConfig = SensorConfig()
     goal_tolerance_m: float = 0.75
     min_replan_interval_s: float = 1.0
-    urgent_change_distance_m: float = 5.0  # map changes this close replan at once
+    urgent_change_distance_m: float = 5.0  # contradictions this close replan at once
+    far_change_distance_m: float = 15.0  # contradictions further off ...
+    far_replan_interval_s: float = 3.0  # ... replan this long after the last plan
+    # newly seen cells this close to the path left contradict it (the robot's radius and
+    # half a cell's diagonal: the robot's body would touch them)
+    path_watch_m: float = 0.5
     periodic_replan_s: float = 5.0  # any map change replans at least this often
     static_speed_mps: float = 0.2  # obstacles slower than this are planned around globally
     static_range_m: float = 12.0  # standing obstacles this close can reroute the path
@@ -101,6 +110,8 @@ class NavigatorConfig:
         names = (
             "goal_tolerance_m",
             "min_replan_interval_s",
+            "far_replan_interval_s",
+            "path_watch_m",
             "periodic_replan_s",
             "trigger_check_interval_s",
         )
@@ -163,8 +174,16 @@ class _PlanState:
     path: GlobalPath | None = None
     planned_at_s: float = -math.inf
     map_version: int = -1
-    pending_change_s: float | None = None  # time of the first unplanned map change
+    replan_due_s: float | None = None  # when unplanned map changes are to be replanned for
     reason: str = ""
+
+
+def _free_labels(task: Formula) -> np.ndarray:
+    """The walkable labels the task never constrains (their class proposition occurs in it
+    only positively, or not at all): newly seen cells of these cannot break a plan."""
+    constrained = negative_occurrences(task)
+    walkable = (Label.SIDEWALK, Label.CROSSWALK, Label.ROAD, Label.GRASS)
+    return np.array([label for label in walkable if label.key not in constrained], np.uint8)
 
 
 def _same_disc(a, b, tolerance_m: float = 0.3) -> bool:
@@ -201,6 +220,7 @@ class Navigator:
         self._dirty: list[int] | None = None  # [r0, r1, c0, c1] seen since the last regrow
         self._task = parse(task) if isinstance(task, str) else task
         self._buchi: BuchiAutomaton = to_buchi(self._task)
+        self._free_labels = _free_labels(self._task)
         self._buchi_states: frozenset[int] | None = None  # None: not started
         self._region: str | None = None
         self._plan = _PlanState()
@@ -230,6 +250,7 @@ class Navigator:
         if task == self._task:
             return
         self._task, self._buchi = task, to_buchi(task)
+        self._free_labels = _free_labels(task)
         self._buchi_states = None
         self._task_changed = True
         self.tasks.append(task)
@@ -310,18 +331,33 @@ class Navigator:
         new_r, new_c = np.nonzero(observation.newly_seen)
         new_r = new_r + rows_slice.start
         new_c = new_c + cols_slice.start
-        smap = self.world.ground_map
-        xs, ys = smap.cell_centre(new_r, new_c)
+        plan_state = self._plan
+        if plan_state.replan_due_s is None:  # the periodic replan picks up shortcuts
+            plan_state.replan_due_s = plan_state.planned_at_s + self.config.periodic_replan_s
+        labels = self.sensor.agent_map.labels_of_cells(new_r, new_c)
+        suspect = ~np.isin(labels, self._free_labels)
+        if not suspect.any():
+            return
+        xs, ys = self.world.ground_map.cell_centre(new_r[suspect], new_c[suspect])
         in_corridor = ~corridor.blocked_at(xs, ys)
-        now = self.world.time_s
-        if self._plan.pending_change_s is None:
-            self._plan.pending_change_s = now
-        if in_corridor.any():
-            close = np.hypot(xs[in_corridor] - pose.x_m, ys[in_corridor] - pose.y_m)
-            if close.min() <= self.config.urgent_change_distance_m:
-                self._plan.pending_change_s = -math.inf  # replan at once
-            elif now - self._plan.planned_at_s >= self.config.min_replan_interval_s:
-                self._plan.pending_change_s = -math.inf
+        if not in_corridor.any():
+            return
+        points = np.stack([xs[in_corridor], ys[in_corridor]], axis=1)
+        left = remaining_path(self._plan.path.smoothed_xy_m, (pose.x_m, pose.y_m))
+        on_path = distance_to_polyline(points, left) <= self.config.path_watch_m
+        if not on_path.any():
+            return
+        close = np.hypot(points[on_path, 0] - pose.x_m, points[on_path, 1] - pose.y_m)
+        nearest_m = float(close.min())
+        cfg = self.config
+        if nearest_m <= cfg.urgent_change_distance_m:
+            plan_state.replan_due_s = -math.inf  # replan at once
+        else:
+            # a contradiction far ahead leaves the path's first part valid: the agent walks
+            # on a little longer before paying for a replan
+            far = nearest_m > cfg.far_change_distance_m
+            wait_s = cfg.far_replan_interval_s if far else cfg.min_replan_interval_s
+            plan_state.replan_due_s = min(plan_state.replan_due_s, plan_state.planned_at_s + wait_s)
 
     def _grow_dirty_window(self, window: tuple[slice, slice]) -> None:
         rows, cols = window
@@ -356,12 +392,8 @@ class Navigator:
     def _should_replan(self, pose) -> bool:
         if self._task_changed or self._plan.path is None:
             return True
-        pending = self._plan.pending_change_s
-        if pending is None:
-            return False
-        if pending == -math.inf:
-            return True
-        return self.world.time_s - self._plan.planned_at_s >= self.config.periodic_replan_s
+        due_s = self._plan.replan_due_s
+        return due_s is not None and self.world.time_s >= due_s
 
     def _replan_with_policy(self, pose) -> None:
         self._trigger_checked_s = self.world.time_s
@@ -414,7 +446,7 @@ class Navigator:
         self._update_regions()
         plan_state.ts = build_transition_system(plan_state.region_map, self.goal_xy_m)
         self._task_changed = False
-        plan_state.pending_change_s = None
+        plan_state.replan_due_s = None
         plan_state.planned_at_s = self.world.time_s
         self.replans += 1
         try:

@@ -50,9 +50,11 @@ from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate, manhattan_m, 
 # not a region class and is never relaxed.
 RELAXABLE_CLASSES = ("crosswalk", "grass", "road", "sidewalk")
 CANDIDATES_KEPT_IN_LOG = 25  # the best ones; a town can have thousands of candidates
-# A candidate found useless is not tried again while the agent stays within one cell of
-# this size (and its map and the relaxed set stay the same): from elsewhere it may help.
-USEFULNESS_CELL_M = 5.0
+# A candidate found useless is not tried again while the agent stays within this distance of
+# where it was tried and nothing else was relaxed since: from further on it may help. (Each
+# trial plans a route across the town, ~0.1 s on downtown; retrying every trigger check,
+# whenever the growing map changed, took 85 of an episode's 115 s.)
+USEFULNESS_RADIUS_M = 15.0
 
 
 @dataclass(frozen=True)
@@ -129,8 +131,8 @@ class RelaxationPolicy:
 
     def __post_init__(self) -> None:
         self._rng = np.random.default_rng(self.config.seed)
-        self._useless: set[str] = set()  # tried, did not shorten the walk
-        self._useless_situation: tuple = ()
+        # tried and did not shorten the walk: region -> (x, y, relaxations made) at the time
+        self._useless: dict[str, tuple[float, float, int]] = {}
         self._classes = constrained_classes(self.original_task)
         self._weight = (
             self.config.weight_for_map(self.map_size_m) if self.config.uses_scores else 0.0
@@ -197,19 +199,11 @@ class RelaxationPolicy:
 
     def _first_that_shortens(self, context, ranked, d_robot_m: float) -> Candidate | None:
         """The best-ranked of the top candidates whose relaxation shortens the walk."""
-        # Usefulness depends on where the agent is, what it knows and what is relaxed.
-        situation = (
-            round(context.agent_xy_m[0] / USEFULNESS_CELL_M),
-            round(context.agent_xy_m[1] / USEFULNESS_CELL_M),
-            len(context.transition_system.region_map.regions),
-            len(self.relaxed),
-        )
-        if situation != self._useless_situation:
-            self._useless, self._useless_situation = set(), situation
+        x_m, y_m = context.agent_xy_m
         tried = 0
         for scored in ranked:
             candidate = scored.candidate
-            if candidate.region in self._useless:
+            if self._known_useless(candidate.region, x_m, y_m):
                 continue
             if tried == self.trial_candidates:
                 break
@@ -225,8 +219,18 @@ class RelaxationPolicy:
             )
             if path is not None and path.found and path.length_m < d_robot_m - self.min_gain_m:
                 return candidate
-            self._useless.add(candidate.region)
+            self._useless[candidate.region] = (x_m, y_m, len(self.relaxed))
         return None
+
+    def _known_useless(self, region: str, x_m: float, y_m: float) -> bool:
+        """Whether ``region`` was tried nearby, with the same relaxations, in vain."""
+        tried = self._useless.get(region)
+        if tried is None:
+            return False
+        tried_x_m, tried_y_m, relaxations = tried
+        if relaxations != len(self.relaxed):
+            return False
+        return math.hypot(x_m - tried_x_m, y_m - tried_y_m) <= USEFULNESS_RADIUS_M
 
     def _task_with(self, candidate: Candidate) -> Formula:
         """The original task with the relaxed regions and ``candidate`` allowed.
