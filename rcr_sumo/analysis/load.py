@@ -122,6 +122,15 @@ def _number(value) -> float:
         return math.nan
 
 
+def _point(text) -> tuple[float, float]:
+    """An ``[x, y]`` of the episode metadata (JSON text), NaNs if absent or malformed."""
+    try:
+        x_m, y_m = json.loads(text)
+        return float(x_m), float(y_m)
+    except (TypeError, ValueError):
+        return math.nan, math.nan
+
+
 def _seed(text: str):
     try:
         return int(text)
@@ -136,7 +145,11 @@ def _episode_row(log: EpisodeLog) -> dict:
         "map": meta.get("map", ""),
         "method": meta.get("method", ""),
         "seed": _seed(meta.get("seed", "")),
+        "episode": _number(meta.get("episode")),
     }
+    for end in ("start", "goal"):  # where the episode's pair was sampled (or fixed)
+        x_m, y_m = _point(meta.get(f"{end}_xy_m"))
+        row[f"{end}_x_m"], row[f"{end}_y_m"] = x_m, y_m
     result = log.result or {}
     row["success"] = bool(result["success"]) if "success" in result else pd.NA
     row["reason"] = str(result.get("reason", ""))

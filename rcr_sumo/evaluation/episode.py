@@ -335,6 +335,7 @@ class _EpisodeLoop:
             omega_radps=report.yaw_rate_radps,
             label=label,
             nearest_vehicle_m=nearest,
+            waiting=report.waiting,
         )
         if step % VEHICLES_EVERY_STEPS == 0:
             rec.vehicles(t_s, self.world.nearby_obstacles(30.0))

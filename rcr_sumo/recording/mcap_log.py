@@ -490,8 +490,10 @@ class EpisodeRecorder:
         omega_radps: float,
         label: Any,
         nearest_vehicle_m: float | None = None,
+        waiting: str = "",
     ) -> None:
-        """One control step: the state it started from and the command it chose."""
+        """One control step: the state it started from and the command it chose, and why
+        it holds at the kerb (``waiting``, "" when it does not)."""
         ns = time_ns(t_s)
         self._write(
             S.STEP,
@@ -509,6 +511,7 @@ class EpisodeRecorder:
                 "nearest_vehicle_m": None
                 if nearest_vehicle_m is None
                 else float(nearest_vehicle_m),
+                "waiting": str(waiting),
             },
         )
         if t_s - self._last_flush_s >= self._flush_interval_s:

@@ -284,6 +284,8 @@ def _step() -> dict:
             "omega_radps": _number(),
             "label": _string(),
             "nearest_vehicle_m": _nullable(_number()),
+            # why the agent holds at the kerb ("red signal", ...), "" when it does not
+            "waiting": _string(),
         },
         required=[
             "step",

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from rcr_sumo.cli import EXIT_USER_ERROR, main
+from rcr_sumo.analysis.load import load_logs
 from rcr_sumo.errors import InputError, RcrError
 from rcr_sumo.evaluation.batch import (
     BatchProgress,
@@ -190,6 +191,11 @@ def test_every_method_walks_between_the_same_start_and_goal(batch):
         assert set(by_method) == set(METHODS.split(","))
         assert len(set(by_method.values())) == 1
     assert endpoints[0]["zero"] != endpoints[1]["zero"]  # episodes differ from each other
+    # the analysis's episodes table carries the same pairs
+    episodes = load_logs([batch["out"]]).episodes
+    for row in episodes.itertuples():
+        start, goal = endpoints[int(row.episode)][row.method]
+        assert (row.start_x_m, row.start_y_m, row.goal_x_m, row.goal_y_m) == (*start, *goal)
 
 
 def _result(path):

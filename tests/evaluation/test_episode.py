@@ -70,6 +70,9 @@ def test_a_goal_across_the_street_is_reached_by_relaxing_crosswalks(tmp_path):
     assert log.complete
     assert [r["chosen_region"] for r in log.relaxations] == list(outcome.relaxed_regions)
     assert len(log.steps) == outcome.steps
+    # it held at the kerb for the light or a car, and only ever before the kerb
+    held = [step for step in log.steps if step["waiting"]]
+    assert held and {step["label"] for step in held} == {"sidewalk"}
     assert outcome.picture_path and os.path.getsize(outcome.picture_path) > 10_000
 
 

@@ -187,8 +187,9 @@ def test_round_trip_of_the_project_messages(full_log):
         "omega_radps": 0.05,
         "label": "sidewalk",
         "nearest_vehicle_m": None,
+        "waiting": "red signal",
     }
-    assert log.steps[4]["label"] == "road"
+    assert log.steps[4]["label"] == "road" and log.steps[4]["waiting"] == ""
     (decision,) = log.relaxations
     assert decision["chosen_region"] == "road_3" and decision["d_robot_m"] is None
     assert decision["candidates"][0] == {
