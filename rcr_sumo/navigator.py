@@ -46,6 +46,7 @@ from rcr_sumo.planning.crossing import (
     PathSamples,
     decide_crossing,
     find_stretch,
+    hold_distance_m,
     stopping_distance_m,
 )
 from rcr_sumo.planning.dwa import (
@@ -619,7 +620,7 @@ class Navigator:
         self.crossing = decision = decide_crossing(stretch, stopping_m, vehicles, signal, cfg)
         if not decision.wait:
             return path_xy, False
-        kerb_m = stretch.entry_m - cfg.kerb_margin_m
+        kerb_m = hold_distance_m(samples, agent_s, stretch, self.sensor.agent_map.label_at, cfg)
         faster = min(state.speed_mps + dwa.max_accel_mps2 * dwa.dt_s, dwa.max_speed_mps)
         reach_m = faster * dwa.dt_s + stopping_distance_m(faster, dwa)
         if kerb_m <= reach_m + cfg.sample_step_m:

@@ -6,8 +6,10 @@ nothing to a cost function. So before each step the navigator asks this guard ab
 stretch of road and crosswalk cells its path enters within ``lookahead_m``:
 
 - red signal: wait at the kerb;
-- green, but it turns before the agent could be across (crossing time at
-  ``walk_speed_mps`` plus ``signal_margin_s``): wait for the next green;
+- green, but the vehicles it holds may go before the agent could be across (the green's
+  rest plus its clearance, against the crossing time at ``walk_speed_mps`` plus
+  ``signal_margin_s``): wait for the next green, and go at its start (within
+  ``fresh_green_window_s``) even if that green too is short;
 - a vehicle whose constant-velocity prediction comes within ``clearance_m`` of the agent's
   line across within the crossing time plus ``min_gap_s``: wait.
 
@@ -62,13 +64,20 @@ class CrossingConfig:
     # the pace the crossing time is reckoned at: below the DWA's top speed, which turns
     # and dodges slow down
     walk_speed_mps: float = 1.0
-    signal_margin_s: float = 2.0  # a green must last the crossing time plus this
+    signal_margin_s: float = 2.0  # a green must last the crossing time plus this ...
+    fresh_green_s: float = 2.0  # ... unless it began at most this long ago (plus the walk
+    # from the hold point to the kerb, see fresh_green_window_s)
     lookahead_m: float = 8.0  # road/crosswalk cells this far along the path are decided on
     max_crossing_m: float = 40.0  # a stretch is followed this far (a walk along a road)
     # The waiting agent's centre stays this far before the stretch, out of the junction's
     # corner: SUMO lets a turning car's body sweep over the walking area there (seen on the
     # grid: a car's rear corner 0.5 m onto the sidewalk hit an agent waiting 0.5 m back).
     kerb_margin_m: float = 3.0
+    # ... and this far from any road or crosswalk cell, if the path allows within
+    # ``hold_search_m`` further back: a path running along the kerb would otherwise hold the
+    # agent beside the crosswalk, where cars crossing it passed within a car's half width.
+    kerb_clearance_m: float = 1.5
+    hold_search_m: float = 6.0
     # Any vehicle moving faster than this within this distance of the line and closing in on
     # it makes the agent wait, wherever it heads (it may turn into the crossing).
     moving_vehicle_mps: float = 0.5
@@ -76,6 +85,12 @@ class CrossingConfig:
     vehicle_range_m: float = 50.0  # vehicles this close are considered (<= SUMO's subscription)
     sample_step_m: float = 0.25  # the path is read at this spacing (half a 0.5 m cell)
     prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
+
+    @property
+    def fresh_green_window_s(self) -> float:
+        """How long a green counts as just begun: ``fresh_green_s`` to start, plus the walk
+        from the hold point to the kerb (else the agent that set off would stop there)."""
+        return self.fresh_green_s + self.kerb_margin_m / self.walk_speed_mps
 
     def __post_init__(self) -> None:
         positive = (
@@ -94,7 +109,10 @@ class CrossingConfig:
         for name in (
             "min_gap_s",
             "signal_margin_s",
+            "fresh_green_s",
             "kerb_margin_m",
+            "kerb_clearance_m",
+            "hold_search_m",
             "moving_vehicle_mps",
             "moving_vehicle_margin_m",
         ):
@@ -169,6 +187,33 @@ class PathSamples:
             return self.point_at(from_s_m)[None] if len(self.path_xy_m) else self.path_xy_m
         inner = self.path_xy_m[(self.vertex_s_m > from_s_m) & (self.vertex_s_m < to_s_m)]
         return np.vstack([self.point_at(from_s_m)[None], inner, self.point_at(to_s_m)[None]])
+
+
+def hold_distance_m(
+    samples: PathSamples,
+    agent_s_m: float,
+    stretch: CrossingStretch,
+    label_at: LabelLookup,
+    config: CrossingConfig,
+) -> float:
+    """How far along the path from the agent it should stop to wait for ``stretch``.
+
+    ``kerb_margin_m`` before the stretch, or further back (up to ``hold_search_m``) to the
+    first path point with no road or crosswalk cell the agent knows within
+    ``kerb_clearance_m``; never behind the agent (it does not walk back to wait).
+    """
+    latest_m = stretch.entry_m - config.kerb_margin_m
+    if latest_m <= 0:
+        return latest_m
+    earliest_m = max(0.0, latest_m - config.hold_search_m)  # 0: where the agent stands
+    s_ahead = np.append(np.arange(latest_m, earliest_m, -config.sample_step_m), earliest_m)
+    points = np.stack([samples.point_at(agent_s_m + s) for s in s_ahead])
+    angles = np.linspace(0.0, 2 * np.pi, 12, endpoint=False)
+    ring = config.kerb_clearance_m * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    around = points[:, None, :] + ring[None, :, :]  # (candidates, 12, 2)
+    labels = label_at(around[..., 0].ravel(), around[..., 1].ravel()).reshape(len(points), -1)
+    clear = ~_IS_TRAFFIC[labels].any(axis=1)
+    return float(s_ahead[int(np.argmax(clear))]) if clear.any() else latest_m
 
 
 def find_stretch(
@@ -284,8 +329,18 @@ def decide_crossing(
     if signal is not None:
         if not signal.green:
             return CrossingDecision(True, RED_SIGNAL, stretch)
+        # The walk should end before the vehicles this green holds may go: the green's rest
+        # plus the clearance after it. Where even a whole green is too short for it (a
+        # 10 s green before a 26 m walk through a junction), a green that has just begun
+        # is the best chance there will be: requiring more, agents waited out whole
+        # episodes at one kerb.
         to_switch = signal.seconds_to_switch
-        if to_switch is not None and to_switch < crossing_s + config.signal_margin_s:
+        too_short = to_switch is not None and (
+            to_switch + signal.clearance_s < crossing_s + config.signal_margin_s
+        )
+        since = signal.seconds_since_switch
+        fresh = since is not None and since <= config.fresh_green_window_s
+        if too_short and not fresh:
             return CrossingDecision(True, SIGNAL_ENDING, stretch)
     vehicle = vehicle_conflict(stretch.line_xy_m, vehicles, crossing_s + config.min_gap_s, config)
     if vehicle is not None:

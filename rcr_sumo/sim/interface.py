@@ -113,8 +113,10 @@ class PedestrianSignal:
     """The pedestrian light of the crossing the agent is on (distance 0) or heads into.
 
     ``state`` is ``green``, ``red``, ``yellow`` or ``off`` where the world knows it (empty
-    otherwise); ``seconds_to_switch`` is the time until the light next changes, None when the
-    world cannot tell.
+    otherwise); ``seconds_to_switch`` is the time until the light next changes and
+    ``seconds_since_switch`` the time since it last did, None when the world cannot tell.
+    ``clearance_s``: how long after a green ends the vehicles it held stay stopped (0 when
+    the world cannot tell): an agent still on the crossing then is not yet in their way.
     """
 
     crossing_id: str
@@ -122,6 +124,8 @@ class PedestrianSignal:
     distance_m: float
     seconds_to_switch: float | None = None
     state: str = ""
+    seconds_since_switch: float | None = None
+    clearance_s: float = 0.0
 
 
 @runtime_checkable

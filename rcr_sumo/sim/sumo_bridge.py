@@ -150,11 +150,19 @@ class SumoConfig:
 
 @dataclass(frozen=True)
 class SignalState:
-    """A pedestrian light: ``state`` is ``green``, ``red``, ``yellow`` or ``off``."""
+    """A pedestrian light: ``state`` is ``green``, ``red``, ``yellow`` or ``off``.
+
+    ``seconds_to_switch``: until the light shows another state (over as many phases of its
+    program as keep this one); ``seconds_since_switch``: since it began showing this one;
+    ``clearance_s`` (green only): how long after this green ends every vehicle stream it
+    held at red stays red (the amber and all-red time of the crossing traffic).
+    """
 
     crossing_id: str
     state: str
     seconds_to_switch: float
+    seconds_since_switch: float | None = None
+    clearance_s: float = 0.0
 
     @property
     def green(self) -> bool:
@@ -576,6 +584,8 @@ class SumoWorld(UnicycleAgent):
         self._trails = _VehicleTrails()
         self._keep_route = KEEP_ROUTE_FREE_HOME
         self._signal_links: dict[str, list[tuple[str, int]]] = {}
+        self._programs: dict[tuple[str, str], tuple[tuple[float, str], ...]] = {}
+        self._pedestrian_links: dict[str, set[int]] = {}  # light -> its crossings' links
         self.max_placement_error_m = 0.0
         self.placement_misses = 0  # steps where SUMO's position left the tolerance
         self.keep_route_counts: dict[int, int] = {}
@@ -612,6 +622,9 @@ class SumoWorld(UnicycleAgent):
         try:
             self._add_agent(net)
             self._signal_links = self._read_signal_links()
+            for pairs in self._signal_links.values():
+                for tls_id, link_index in pairs:
+                    self._pedestrian_links.setdefault(tls_id, set()).add(link_index)
         except libsumo.TraCIException as error:
             self.close()
             raise SimulationError(f"SUMO could not add the agent: {error}") from error
@@ -718,7 +731,8 @@ class SumoWorld(UnicycleAgent):
         if signal is None:
             return None
         return PedestrianSignal(
-            crossing_id, signal.green, found[1], signal.seconds_to_switch, signal.state
+            crossing_id, signal.green, found[1], signal.seconds_to_switch, signal.state,
+            signal.seconds_since_switch, signal.clearance_s,
         )
 
     def pedestrian_signal_at(self, x_m: float, y_m: float) -> PedestrianSignal | None:
@@ -738,7 +752,8 @@ class SumoWorld(UnicycleAgent):
             return None
         distance_m = math.hypot(x_m - self._pose.x_m, y_m - self._pose.y_m)
         return PedestrianSignal(
-            crossing_id, signal.green, distance_m, signal.seconds_to_switch, signal.state
+            crossing_id, signal.green, distance_m, signal.seconds_to_switch, signal.state,
+            signal.seconds_since_switch, signal.clearance_s,
         )
 
     # -- SUMO-specific reads -------------------------------------------------------------
@@ -756,9 +771,38 @@ class SumoWorld(UnicycleAgent):
         if not links:
             return None
         tls_id, link_index = links[0]
-        state = libsumo.trafficlight.getRedYellowGreenState(tls_id)[link_index]
-        to_switch = libsumo.trafficlight.getNextSwitch(tls_id) - self._sumo_time_s
-        return SignalState(crossing_id, _signal_name(state), max(0.0, to_switch))
+        lights = libsumo.trafficlight
+        state = _signal_name(lights.getRedYellowGreenState(tls_id)[link_index])
+        phase_left_s = max(0.0, lights.getNextSwitch(tls_id) - self._sumo_time_s)
+        phases = self._phases(tls_id)
+        index = lights.getPhase(tls_id)
+        if not 0 <= index < len(phases):  # e.g. a light switched off: this phase only
+            return SignalState(crossing_id, state, phase_left_s)
+        phase_done_s = max(0.0, lights.getPhaseDuration(tls_id) - phase_left_s)
+        clearance_s = 0.0
+        if state == "green":
+            walkers = self._pedestrian_links[tls_id]
+            clearance_s = _clearance_after_green_s(phases, index, link_index, walkers)
+        return SignalState(
+            crossing_id,
+            state,
+            phase_left_s + _same_state_s(phases, index, link_index, state, +1),
+            phase_done_s + _same_state_s(phases, index, link_index, state, -1),
+            clearance_s,
+        )
+
+    def _phases(self, tls_id: str) -> tuple[tuple[float, str], ...]:
+        """(duration, state string) of each phase of the light's running program (cached;
+        an actuated program's durations are its nominal ones)."""
+        program = libsumo.trafficlight.getProgram(tls_id)
+        key = (tls_id, program)
+        if key not in self._programs:
+            logics = libsumo.trafficlight.getAllProgramLogics(tls_id)
+            logic = next((lg for lg in logics if lg.programID == program), None)
+            self._programs[key] = (
+                () if logic is None else tuple((p.duration, p.state) for p in logic.phases)
+            )
+        return self._programs[key]
 
     def signalled_crossings(self) -> tuple[str, ...]:
         return tuple(sorted(self._signal_links))
@@ -916,6 +960,43 @@ class SumoWorld(UnicycleAgent):
                         if crossing in crossings and (tls_id, index) not in links.get(crossing, []):
                             links.setdefault(crossing, []).append((tls_id, index))
         return links
+
+
+def _same_state_s(
+    phases: Sequence[tuple[float, str]], index: int, link_index: int, state: str, direction: int
+) -> float:
+    """How long the phases after (``direction`` +1) or before (-1) phase ``index`` keep
+    showing ``state`` on the link, going round the cycle at most once."""
+    total_s = 0.0
+    for step in range(1, len(phases)):
+        duration_s, states = phases[(index + direction * step) % len(phases)]
+        if link_index >= len(states) or _signal_name(states[link_index]) != state:
+            break
+        total_s += duration_s
+    return total_s
+
+
+def _clearance_after_green_s(
+    phases: Sequence[tuple[float, str]], index: int, link_index: int, walkers: set[int]
+) -> float:
+    """Seconds from the end of the green run phase ``index`` is in (for ``link_index``) to
+    the first phase that gives green to a vehicle link held red at that green's end."""
+    count = len(phases)
+    last = index
+    for step in range(1, count):
+        candidate = (index + step) % count
+        if _signal_name(phases[candidate][1][link_index]) != "green":
+            break
+        last = candidate
+    end_states = phases[last][1]
+    held = [i for i, c in enumerate(end_states) if c in "rs" and i not in walkers]
+    total_s = 0.0
+    for step in range(1, count):
+        duration_s, states = phases[(last + step) % count]
+        if any(states[i] in "Gg" for i in held if i < len(states)):
+            break
+        total_s += duration_s
+    return total_s
 
 
 def _signal_name(state: str) -> str:

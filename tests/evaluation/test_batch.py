@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from rcr_sumo.cli import EXIT_USER_ERROR, main
 from rcr_sumo.analysis.load import load_logs
+from rcr_sumo.cli import EXIT_USER_ERROR, main
 from rcr_sumo.errors import InputError, RcrError
 from rcr_sumo.evaluation.batch import (
     BatchProgress,

@@ -1,6 +1,7 @@
 """The crossing guard's pure rules: the stretch ahead, lights, vehicle gaps, the kerb."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -94,6 +95,24 @@ def test_red_waits_green_goes_and_a_short_green_waits():
     short = decide_crossing(stretch, 0.0, [], _green(needed_s - 0.5), CONFIG)
     assert short.wait and short.reason == SIGNAL_ENDING
     assert not decide_crossing(stretch, 0.0, [], _green(needed_s + 0.5), CONFIG).wait
+    # the crossing traffic stays stopped a while after the green: that time counts too
+    held = replace(_green(needed_s - 3.0), clearance_s=3.5)
+    assert not decide_crossing(stretch, 0.0, [], held, CONFIG).wait
+    released = replace(_green(needed_s - 3.0), clearance_s=2.5)
+    assert decide_crossing(stretch, 0.0, [], released, CONFIG).reason == SIGNAL_ENDING
+    # a green too short for the walk even from its start: go at its start, not later
+    # (the window includes the walk from the hold point to the kerb: an agent that set off
+    # must not stop at the kerb)
+    window_s = CONFIG.fresh_green_s + CONFIG.kerb_margin_m / CONFIG.walk_speed_mps
+    assert CONFIG.fresh_green_window_s == pytest.approx(window_s)
+    begun = replace(released, seconds_since_switch=window_s)
+    assert not decide_crossing(stretch, 0.0, [], begun, CONFIG).wait
+    later = replace(released, seconds_since_switch=window_s + 0.1)
+    assert decide_crossing(stretch, 0.0, [], later, CONFIG).reason == SIGNAL_ENDING
+    # ... and never on red, nor into an approaching car
+    assert decide_crossing(stretch, 0.0, [], replace(RED, seconds_since_switch=0.5), CONFIG).wait
+    car = _car(0.0, 21.0, 10.0)
+    assert decide_crossing(stretch, 0.0, [car], begun, CONFIG).reason == VEHICLE_APPROACHING
 
 
 def test_on_the_crossing_or_unable_to_stop_the_agent_keeps_going_on_red():

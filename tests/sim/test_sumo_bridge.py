@@ -354,7 +354,9 @@ def signal_net(tmp_path_factory) -> Path:
 
 
 def _static_signal(net_path: Path):
-    """crossing id -> function(time_s) -> (state char, next switch time_s), from the net file."""
+    """crossing id -> function(time_s) -> (state char, when its colour last changed, when it
+    next changes, when a vehicle link red at that change gets green) [s], from the net's
+    programs."""
     net = sumolib.net.readNet(
         str(net_path), withInternal=True, withPedestrianConnections=True, withPrograms=True
     )
@@ -362,20 +364,35 @@ def _static_signal(net_path: Path):
     for tls in net.getTrafficLights():
         program = next(iter(tls.getPrograms().values()))
         phases = [(float(p.duration), p.state) for p in program.getPhases()]
+        walkers = {
+            index for _in, out_lane, index in tls.getConnections()
+            if out_lane.getEdge().getFunction() == "crossing"
+        }
         for _in_lane, out_lane, index in tls.getConnections():
             if out_lane.getEdge().getFunction() == "crossing":
-                expected[out_lane.getEdge().getID()] = (phases, index)
+                expected[out_lane.getEdge().getID()] = (phases, index, walkers)
 
     def at(crossing_id: str, time_s: float):
-        phases, index = expected[crossing_id]
+        phases, index, walkers = expected[crossing_id]
         cycle = sum(d for d, _ in phases)
-        into, start = time_s % cycle, time_s - time_s % cycle
-        for duration, state in phases:
-            if into < duration:
-                return state[index], start + duration
-            into -= duration
-            start += duration
-        raise AssertionError("unreachable")
+        # the phases of four cycles from one before time_s, as (start, end, green?, states)
+        first = time_s - time_s % cycle - cycle
+        spans, start = [], first
+        for _ in range(4):
+            for duration, state in phases:
+                spans.append((start, start + duration, state[index] in "Gg", state))
+                start += duration
+        now = next(i for i, (a, b, _, _) in enumerate(spans) if a <= time_s < b)
+        green = spans[now][2]
+        begin, end = now, now
+        while spans[begin - 1][2] == green:
+            begin -= 1
+        while spans[end + 1][2] == green:
+            end += 1
+        held = [i for i, c in enumerate(spans[end][3]) if c in "rs" and i not in walkers]
+        released = next(a for a, _, _, states in spans[end + 1 :]
+                        if any(states[i] in "Gg" for i in held))
+        return ("G" if green else "r"), spans[begin][0], spans[end][1], released
 
     return expected, at
 
@@ -392,10 +409,15 @@ def test_pedestrian_signal_matches_the_traffic_light_program(signal_net, cache_d
             for crossing_id in expected:
                 # a light due to switch at t still shows its old state after the step to t
                 # (it reports 0 s to the switch); the new one shows from the next step
-                char, switch_s = at(crossing_id, now_s - 1e-6)
+                # the light's colour, not the program's phase, is what changes
+                char, since_s, switch_s, released_s = at(crossing_id, now_s - 1e-6)
                 signal = world.pedestrian_signal(crossing_id)
                 assert signal.state == ("green" if char in "Gg" else "red"), (crossing_id, now_s)
                 assert signal.seconds_to_switch == pytest.approx(switch_s - now_s, abs=1e-6)
+                assert signal.seconds_since_switch == pytest.approx(now_s - since_s, abs=1e-6)
+                if signal.green:  # crossing traffic is held a while after the green ends
+                    assert signal.clearance_s == pytest.approx(released_s - switch_s, abs=1e-6)
+                    assert signal.clearance_s > 0
                 checked[signal.state] += 1
         assert world.pedestrian_signal(":no_such_c0") is None
     assert checked["green"] > 100 and checked["red"] > 100
