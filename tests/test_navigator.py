@@ -18,7 +18,7 @@ from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.kinematic import KinematicWorld, ScriptedMover, ScriptedSignal
 from rcr_sumo.sim.perception import SensorConfig
 from tests.conftest import shipped_net_files
-from tests.sim.towns import street_town
+from tests.sim.towns import open_field, street_town
 
 SIDEWALK_ONLY = "F goal & G(!road & !crosswalk & !grass)"
 FORBIDDEN = {Label.ROAD, Label.CROSSWALK, Label.GRASS}
@@ -374,3 +374,57 @@ def test_a_task_revised_between_plans_is_planned_for_at_once():
 def test_bad_trigger_interval_is_refused():
     with pytest.raises(PlanningError):
         NavigatorConfig(trigger_check_interval_s=0.0)
+
+
+def _walk_across(smap, config, max_steps=2000):
+    """Walk west to east across a 100 m field; (navigator, world, replan times, reports)."""
+    world = KinematicWorld(smap, Pose(5.0, 50.0, 0.0))
+    navigator = Navigator(world, SIDEWALK_ONLY, (95.0, 50.0), config)
+    replans_s, reports = [], []
+    for _ in range(max_steps):
+        report = navigator.step()
+        reports.append(report)
+        if report.replanned:
+            replans_s.append(report.time_s)
+        if report.status is not NavigationStatus.RUNNING:
+            break
+    return navigator, world, replans_s, reports
+
+
+SENSED_15_M = NavigatorConfig(sensor=SensorConfig(range_m=15.0))
+
+
+def test_ground_that_confirms_the_plan_waits_for_the_periodic_replan():
+    # open sidewalk all the way: what the sensor reveals is what the plan assumed
+    navigator, world, replans_s, reports = _walk_across(open_field(100.0), SENSED_15_M)
+    assert reports[-1].status is NavigationStatus.REACHED
+    walk_s = reports[-1].time_s
+    assert walk_s > 50.0
+    assert len(replans_s) <= walk_s / SENSED_15_M.periodic_replan_s + 2
+    assert min(np.diff(replans_s)) >= SENSED_15_M.periodic_replan_s - 0.15
+
+
+def test_a_wall_seen_across_the_path_replans_within_the_far_interval():
+    field = open_field(100.0)
+    wall = (slice(int(20 / 0.5), int(80 / 0.5)), slice(int(50 / 0.5), int(52 / 0.5)))
+    labels = field.labels.copy()
+    labels[wall] = Label.BUILDING
+    field = field.with_labels(labels, None)
+    world = KinematicWorld(field, Pose(5.0, 50.0, 0.0))
+    navigator = Navigator(world, SIDEWALK_ONLY, (95.0, 50.0), SENSED_15_M)
+    seen_s = None
+    replans_after_s = []
+    for _ in range(3000):
+        report = navigator.step()
+        if seen_s is None and navigator.sensor.agent_map.known[wall].any():
+            seen_s = report.time_s
+        elif seen_s is not None and report.replanned:
+            replans_after_s.append(report.time_s - seen_s)
+        if report.status is not NavigationStatus.RUNNING:
+            break
+    assert report.status is NavigationStatus.REACHED
+    assert Label.BUILDING not in world.visited_labels
+    # seen 15 m off, beyond far_change_distance_m: replanned for after at most the far
+    # interval (from the last plan), not only at the periodic replan
+    assert seen_s is not None and replans_after_s
+    assert replans_after_s[0] <= SENSED_15_M.far_replan_interval_s + 0.15
