@@ -69,7 +69,7 @@ def figure7(table: pd.DataFrame, map_name: str, output: str | Path) -> Path:
         ax_b.legend(frameon=False, fontsize=8)
         ax_c.bar(x, rows["road_m"].fillna(0.0), color=CLASS_COLOURS["road"])
         ax_c.set_ylabel("road distance per episode [m]")
-        ax_c.set_title("(b) violations: road only")
+        ax_c.set_title("(c) violations: road only")
         for ax in (ax_a, ax_b, ax_c):
             ax.set_xticks(x, methods, rotation=20)
         n = ", ".join(f"{m} {int(k)}" for m, k in zip(methods, rows["n_episodes"], strict=True))
