@@ -15,6 +15,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from rcr_sumo.errors import RecordingError
@@ -162,6 +163,7 @@ def _episode_row(log: EpisodeLog) -> dict:
         sum(row[f"{label}_m"] for label in VIOLATION_LABELS) if result else math.nan
     )
     row["n_steps"] = len(log.steps)
+    row["waiting_s"] = _waiting_s(log.steps)
     row["complete"] = log.complete
     row["incomplete_reason"] = log.incomplete_reason
     for key in VERSION_KEYS:
@@ -171,6 +173,15 @@ def _episode_row(log: EpisodeLog) -> dict:
         if key not in row and key not in ("distance_m", "t_s") and _is_scalar(value):
             row[key] = value
     return row
+
+
+def _waiting_s(steps: list[dict]) -> float:
+    """Simulated seconds the agent held at a kerb (steps with a ``waiting`` reason); NaN for
+    logs older than that field, or too short to tell the step length."""
+    if len(steps) < 2 or "waiting" not in steps[0]:
+        return math.nan
+    step_s = float(np.median(np.diff([step["t_s"] for step in steps])))
+    return step_s * sum(1 for step in steps if step.get("waiting"))
 
 
 def _is_scalar(value) -> bool:

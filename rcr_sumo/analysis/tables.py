@@ -31,6 +31,7 @@ TABLE1_COLUMNS = (
     "collisions_per_episode",
     "near_misses_per_episode",
     "min_vehicle_distance_median_m",
+    "kerb_wait_s_per_episode",
     "incomplete_logs",
 )
 _NEEDED = (
@@ -57,9 +58,15 @@ _HEADERS = {
     "collisions_per_episode": "collisions / ep",
     "near_misses_per_episode": "near misses / ep",
     "min_vehicle_distance_median_m": "min vehicle dist. (median) m",
+    "kerb_wait_s_per_episode": "kerb wait s / ep",
     "incomplete_logs": "incomplete logs",
 }
-_DECIMALS = {"success_pct": 1, "collisions_per_episode": 2, "near_misses_per_episode": 2}
+_DECIMALS = {
+    "success_pct": 1,
+    "collisions_per_episode": 2,
+    "near_misses_per_episode": 2,
+    "kerb_wait_s_per_episode": 1,
+}
 
 
 def _method_rank(method: str) -> tuple[int, str]:
@@ -90,6 +97,8 @@ def _row(map_name: str, method: str, group: pd.DataFrame, over: str) -> dict:
         "collisions_per_episode": _mean(done["collisions"]),
         "near_misses_per_episode": _mean(done["near_misses"]),
         "min_vehicle_distance_median_m": float(distances.median()) if len(distances) else math.nan,
+        # seconds held at kerbs (logs from before that was logged: NaN, shown as "-")
+        "kerb_wait_s_per_episode": _mean(done["waiting_s"]) if "waiting_s" in done else math.nan,
         "incomplete_logs": int((~group["complete"].astype(bool)).sum()),
     }
 

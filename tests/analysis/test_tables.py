@@ -94,3 +94,14 @@ def test_format_table_is_markdown():
     zero = next(line for line in lines if "| zero |" in line)
     assert zero.split("|")[-3].strip() == "-"  # no vehicle ever seen: no median
     assert len(lines) == 6
+
+
+def test_kerb_waiting_is_averaged_over_complete_episodes_and_optional():
+    episodes = _episodes()
+    before = table1(episodes).set_index("method")  # logs from before it was logged
+    assert math.isnan(before.loc["reactive", "kerb_wait_s_per_episode"])
+    episodes["waiting_s"] = [30.0, 90.0, 0.0, math.nan, 0.0, 5.0, 15.0, 2.0]
+    table = table1(episodes).set_index("method")
+    assert table.loc["reactive", "kerb_wait_s_per_episode"] == pytest.approx(40.0)
+    assert table.loc["full", "kerb_wait_s_per_episode"] == pytest.approx(10.0)
+    assert "| kerb wait s / ep |" in format_table(table1(episodes))
