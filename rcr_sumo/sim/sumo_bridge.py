@@ -82,7 +82,8 @@ WAITING_S = 1.0e7  # the home stage's wait: longer than any episode
 # centre: subscribing this much further finds every vehicle whose centre is in range
 # (half the longest vehicle SUMO defines by default, a 16.5 m trailer, plus slack)
 SUBSCRIPTION_MARGIN_M = 10.0
-STREETS_FORMAT_VERSION = 1
+STREETS_FORMAT_VERSION = 2  # 2: bicycle-only lanes are no longer roads
+_WALKING_AREA_SUFFIX = re.compile(r"_w\d+$")  # SUMO's walking area edge ids: ":J_w0"
 # how near a crossing's ends the person is placed from a fresh home route (SumoWorld._place)
 CROSSING_END_ZONE_M = 1.5
 
@@ -292,9 +293,11 @@ class StreetGeometry:
                     crossings.append(polygon)
                     crossing_ids.append(edge.getID())
                     lines.append(LineString(lane.getShape()))
-                elif function == "" and "pedestrian" not in lane.getPermissions():
+                elif function == "" and _carries_motor_traffic(lane.getPermissions()):
                     # internal lanes are left out: there keepRoute 6 placed the person up
-                    # to 0.5 m off on curved lanes
+                    # to 0.5 m off on curved lanes; so are lanes only bicycles (or trams)
+                    # use: mapped onto a bicycle path, SUMO stopped with "could not find
+                    # sidewalk on edge" (village)
                     roads.append(polygon)
         return StreetGeometry(tuple(roads), tuple(crossings), tuple(crossing_ids), tuple(lines))
 
@@ -345,6 +348,21 @@ class StreetGeometry:
             shapes("roads"), shapes("crossings"), tuple(data["crossing_ids"]),
             shapes("crossing_lines"),
         )
+
+
+# vehicle classes of motor traffic: a lane allowing any of them is a road the agent is put on
+# (keepRoute 6), so that vehicles on it see the agent
+# (not the special classes: a bicycle path that also lets emergency vehicles through is
+# still no road SUMO can put a person on)
+MOTOR_CLASSES = frozenset(
+    {"passenger", "bus", "coach", "truck", "trailer", "delivery", "taxi", "motorcycle",
+     "moped", "evehicle"}
+)
+
+
+def _carries_motor_traffic(permissions) -> bool:
+    permissions = set(permissions)
+    return "pedestrian" not in permissions and bool(permissions & MOTOR_CLASSES)
 
 
 def _lane_polygon(lane) -> Polygon | None:
@@ -882,7 +900,7 @@ class SumoWorld(UnicycleAgent):
                 pose.x_m, pose.y_m
             )
             if self._keep_route != KEEP_ROUTE_FREE_HOME and (
-                keep_route != self._keep_route or near_end
+                keep_route != self._keep_route or near_end or self._on_walking_area()
             ):
                 self._return_home()
             libsumo.person.moveToXY(
@@ -896,6 +914,17 @@ class SumoWorld(UnicycleAgent):
             ) from error
         self._keep_route = keep_route
         self.keep_route_counts[keep_route] = self.keep_route_counts.get(keep_route, 0) + 1
+
+    def _on_walking_area(self) -> bool:
+        """Whether SUMO has the person on a walking area (``:<junction>_w<n>``).
+
+        keepRoute 6 can map a point of a road lane that overlaps a junction's corner onto
+        the walking area there, with a route (road, crossing) of its own making; on
+        town10hd the person sat there 67 steps, then libsumo segfaulted. From the home
+        route each time, it did not.
+        """
+        road = libsumo.person.getRoadID(AGENT_PERSON_ID)
+        return road.startswith(":") and _WALKING_AREA_SUFFIX.search(road) is not None
 
     def _return_home(self) -> None:
         """Make the home edge the route again (keepRoute 0/6 replaced it by a town lane)."""

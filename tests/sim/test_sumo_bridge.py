@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sumolib
+from shapely.geometry import LineString
 
 from rcr_sumo.errors import SimulationError
 from rcr_sumo.maps.semantic_map import SemanticMap
@@ -28,6 +29,8 @@ from rcr_sumo.sim.sumo_bridge import (
     StreetGeometry,
     SumoConfig,
     SumoWorld,
+    _carries_motor_traffic,
+    _StreetIndex,
     _VehicleTrails,
     home_net,
     sumo_angle_deg,
@@ -534,3 +537,24 @@ def test_a_second_simulation_in_the_same_process_is_refused(cache_dir):
         assert again.time_s == pytest.approx(DT_S)
     with pytest.raises(SimulationError, match="not started"):
         again.step()
+
+
+def test_only_lanes_with_motor_traffic_are_roads_the_agent_is_put_on():
+    assert _carries_motor_traffic({"passenger", "bus", "bicycle"})
+    assert _carries_motor_traffic({"bus"})  # a bus lane
+    assert not _carries_motor_traffic({"bicycle"})  # a cycle path (SUMO: "no sidewalk")
+    assert not _carries_motor_traffic({"bicycle", "emergency"})
+    assert not _carries_motor_traffic({"pedestrian", "passenger"})  # a shared space
+    assert not _carries_motor_traffic({"tram"})
+
+
+@pytest.mark.sumo
+def test_the_village_cycle_path_is_no_road(cache_dir):
+    # the lane SUMO refused to put the person on (FatalTraCIError, village episode 2, full)
+    net_path = NETS_DIR / "village" / "village.net.xml.gz"
+    net = sumolib.net.readNet(str(net_path))
+    (lane,) = net.getEdge("642885653#0").getLanes()
+    assert lane.getPermissions() == {"bicycle"}
+    x_m, y_m = LineString(lane.getShape()).interpolate(0.5, normalized=True).coords[0]
+    index = _StreetIndex(StreetGeometry.from_net(net_path))
+    assert not index.on_road(x_m, y_m)

@@ -1,0 +1,85 @@
+"""Pose traces that once segfaulted libsumo, replayed through the bridge without a planner.
+
+Each trace is the agent's pose at every step of a shipped scenario's episode (recorded up to
+the step where libsumo crashed, with the bridge of that time). The bridge must now place the
+person along the whole trace, among the same traffic, without SUMO dying: each replay runs
+in a worker process, so a segfault fails the test instead of killing the test run.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from rcr_sumo.evaluation.episode import prepare_traffic
+from rcr_sumo.maps.rasterise import cached_semantic_map
+from rcr_sumo.scenario import load_scenario
+from rcr_sumo.sim.interface import Pose
+from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
+from rcr_sumo.sim.worker import run_in_worker
+
+pytestmark = pytest.mark.sumo
+
+ROOT = Path(__file__).resolve().parents[2]
+DATA = Path(__file__).resolve().parents[1] / "sim" / "data"
+
+
+class _Replay(SumoWorld):
+    """A SumoWorld whose next pose comes from a list, not from integrating a command."""
+
+    def __init__(self, poses, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._trace = iter(poses)
+
+    def _commanded_pose(self, dt_s: float) -> Pose:
+        return next(self._trace)
+
+
+def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
+    scenario = load_scenario(scenario_file)
+    with gzip.open(poses_file, "rt") as stream:
+        poses = [Pose(*p) for p in json.load(stream)]
+    semantic = cached_semantic_map(scenario.net, scenario.resolution_m)
+    traffic = prepare_traffic(scenario, Path(out_dir))
+    config = SumoConfig(
+        step_length_s=scenario.step_length_s,
+        seed=scenario.seed,
+        agent_radius_m=scenario.robot.robot_radius_m,
+    )
+    # the first pose is where the agent was added; each step then takes the next one
+    world = _Replay(
+        poses[1:], scenario.net.net_path, traffic, semantic, poses[0], config,
+        cache_dir=Path(out_dir) / "sumo",
+    )
+    with world:
+        for _ in range(len(poses) - 1):
+            world.step()
+        return {
+            "steps": len(poses) - 1,
+            "modes": dict(world.keep_route_counts),
+            "max_placement_error_m": world.max_placement_error_m,
+        }
+
+
+@pytest.mark.parametrize(
+    "scenario, trace",
+    [
+        # keepRoute 0 off a crossing onto the walking area its own route ended on
+        ("downtown", "downtown-full-1-poses.json.gz"),
+        # keepRoute 6 mapped a road point onto a walking area and sat there 67 steps
+        ("town10hd", "town10hd-random-8-poses.json.gz"),
+    ],
+)
+def test_a_trace_that_crashed_libsumo_now_replays_to_its_end(scenario, trace, tmp_path):
+    result = run_in_worker(
+        replay, str(ROOT / "scenarios" / f"{scenario}.toml"), str(DATA / trace), str(tmp_path),
+        timeout_s=300,
+    )
+    assert result.ok, result.failure
+    assert result.value["steps"] > 1900
+    assert set(result.value["modes"]) == {0, 3, 6}  # road, crossing and elsewhere all used
+    assert math.isfinite(result.value["max_placement_error_m"])
