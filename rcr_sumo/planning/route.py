@@ -35,18 +35,21 @@ def plan_route(
     cost_map: CostMapConfig,
     start_states: frozenset[int] | None = None,
     blocked_discs: Sequence[tuple[float, float, float]] = (),
+    through_region: str | None = None,
 ) -> tuple[TaskPlan, GlobalPath | None]:
     """The task plan from ``start_region`` and, when there is one, its grid path.
 
     ``start_states`` are the Büchi states the run is in (default: a fresh run of ``buchi``
-    started in ``start_region``, as after a change of task).
+    started in ``start_region``, as after a change of task). With ``through_region``, a task
+    plan that does not enter that region gets no grid path (the path is None): the question
+    was what walking through it would give.
     """
     if start_states is None:
         start_states = initial_buchi_states(ts, buchi, start_region)
     if not start_states:
         return plan_task(ts, buchi, start_region), None  # explains the violation
     plan = plan_task(ts, buchi, start_region, start_states)
-    if not plan.found:
+    if not plan.found or (through_region is not None and through_region not in plan.regions):
         return plan, None
     path = plan_global_path(
         ts,
