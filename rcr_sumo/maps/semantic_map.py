@@ -16,6 +16,8 @@ Conventions (every stage relies on them):
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
@@ -163,13 +165,20 @@ class SemanticMap:
             "metadata": self.metadata,
         }
         path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(path.name + ".partial")
         arrays = {"labels": self.labels, "header": np.array(json.dumps(header))}
         if self.segments is not None:
             arrays["segments"] = self.segments
-        with open(partial, "wb") as out:
-            np.savez_compressed(out, **arrays)
-        partial.replace(path)  # never leave a half-written map under the real name
+        # A file of its own per writer: the workers of a batch on a fresh clone all cache the
+        # same map at once, and with one shared ".partial" name the second rename failed.
+        handle, partial = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
+        try:
+            with os.fdopen(handle, "wb") as out:
+                np.savez_compressed(out, **arrays)
+            os.chmod(partial, 0o644)  # mkstemp's 0600 would hide the cache from other users
+            os.replace(partial, path)  # never leave a half-written map under the real name
+        except BaseException:
+            Path(partial).unlink(missing_ok=True)
+            raise
         return path
 
     @classmethod

@@ -48,6 +48,26 @@ def test_save_load_round_trip(tmp_path):
     assert not list(tmp_path.glob("*.partial"))
 
 
+def test_two_writers_of_one_map_both_succeed(tmp_path, monkeypatch):
+    # A batch's workers cache the same map at once: another writer finishes while this one
+    # is still writing (here: inside this one's write).
+    semantic, path = _map(), tmp_path / "m.npz"
+    real_savez = np.savez_compressed
+    writers = []
+
+    def savez_while_another_saves(out, **arrays):
+        writers.append(out)
+        if len(writers) == 1:
+            semantic.save(path)  # the other writer, from start to rename
+        real_savez(out, **arrays)
+
+    monkeypatch.setattr(np, "savez_compressed", savez_while_another_saves)
+    assert semantic.save(path) == path
+    assert len(writers) == 2
+    assert np.array_equal(SemanticMap.load(path).labels, semantic.labels)
+    assert not list(tmp_path.glob("*.partial"))
+
+
 @pytest.mark.parametrize(
     ("labels", "resolution_m", "message"),
     [
