@@ -368,12 +368,34 @@ def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     """Distance of each point (M x 2) to the polyline (N x 2)."""
     if len(path) == 1:
         return np.hypot(points[:, 0] - path[0, 0], points[:, 1] - path[0, 1])
-    a, b = path[:-1][None], path[1:][None]
+    a, b = path[:-1], path[1:]
+    if len(points) > 1 and len(a) > _PRUNE_FROM_SEGMENTS:
+        a, b = _segments_that_can_be_closest(points, a, b)
+    return _segment_distances(points, a, b).min(axis=1)
+
+
+# Point sets (DWA rollouts' ends: a couple of metres across) against a path of many
+# segments: only the segments near the points are measured. Exact: a segment farther from
+# the points' centre than the nearest segment plus twice their spread is never the nearest.
+_PRUNE_FROM_SEGMENTS = 8
+
+
+def _segments_that_can_be_closest(points: np.ndarray, a: np.ndarray, b: np.ndarray):
+    centre = points.mean(axis=0)
+    spread_m = float(np.sqrt(((points - centre) ** 2).sum(axis=1)).max())
+    from_centre = _segment_distances(centre[None], a, b)[0]
+    keep = from_centre <= from_centre.min() + 2 * spread_m + 1e-6
+    return a[keep], b[keep]
+
+
+def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(M, K) distances of M points to K segments from a[k] to b[k]."""
+    a, b = a[None], b[None]
     ab = b - a
     p = points[:, None, :]
     fraction = np.clip(((p - a) * ab).sum(axis=2) / np.maximum((ab**2).sum(axis=2), 1e-12), 0, 1)
     closest = a + fraction[..., None] * ab
-    return np.sqrt(((closest - p) ** 2).sum(axis=2)).min(axis=1)
+    return np.sqrt(((closest - p) ** 2).sum(axis=2))
 
 
 def remaining_path(path_xy_m: np.ndarray, xy_m) -> np.ndarray:

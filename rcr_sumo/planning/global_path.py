@@ -20,14 +20,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from rcr_sumo.errors import PlanningError
 from rcr_sumo.regions.growing import RegionMap
 from rcr_sumo.regions.transition_system import TransitionSystem
 
-_FORWARD_OFFSETS_8 = ((0, 1), (1, 0), (1, 1), (1, -1))
+_FORWARD_OFFSETS_8 = ((0, 1), (1, -1), (1, 0), (1, 1))  # by target index, see _grid_graph
 
 
 @dataclass(frozen=True)
@@ -250,30 +250,27 @@ def _grid_graph(corridor: Corridor):
     window_rc = np.argwhere(allowed)
     local_of_window = np.full(allowed.shape, -1, np.int64)
     local_of_window[window_rc[:, 0], window_rc[:, 1]] = np.arange(len(window_rc))
-    sources, targets, weights = [], [], []
-    res = corridor.resolution_m
-    for dr, dc in _FORWARD_OFFSETS_8:
-        r2, c2 = window_rc[:, 0] + dr, window_rc[:, 1] + dc
-        ok = (r2 < h) & (c2 >= 0) & (c2 < w)
-        a = np.flatnonzero(ok)
-        b = local_of_window[r2[ok], c2[ok]]
-        keep = b >= 0
-        if dr and dc:  # diagonal: both side cells must be free (no corner cutting)
-            rows, cols = window_rc[ok, 0], window_rc[ok, 1]
-            keep &= (local_of_window[rows + dr, cols] >= 0) & (
-                local_of_window[rows, cols + dc] >= 0
-            )
-        a, b = a[keep], b[keep]
-        step_m = res * math.hypot(dr, dc)
-        cost_a = corridor.cost[window_rc[a, 0], window_rc[a, 1]]
-        cost_b = corridor.cost[window_rc[b, 0], window_rc[b, 1]]
-        sources.append(a)
-        targets.append(b)
-        weights.append(step_m * (cost_a + cost_b) / 2)
     n = len(window_rc)
-    graph = coo_matrix(
-        (np.concatenate(weights), (np.concatenate(sources), np.concatenate(targets))), shape=(n, n)
-    ).tocsr()
+    res = corridor.resolution_m
+    # Up to four forward edges per cell, in the order their targets' local indices come
+    # (right, then the next row's left, middle, right): read row by row, the table is the
+    # CSR matrix with sorted indices, as scipy's own conversion would have made it.
+    targets = np.full((n, len(_FORWARD_OFFSETS_8)), -1, np.int64)
+    weights = np.zeros((n, len(_FORWARD_OFFSETS_8)))
+    for k, (dr, dc) in enumerate(_FORWARD_OFFSETS_8):
+        c_lo, c_hi = max(0, -dc), w - max(0, dc)
+        here = (slice(0, h - dr), slice(c_lo, c_hi))
+        there = (slice(dr, h), slice(c_lo + dc, c_hi + dc))
+        edge = allowed[here] & allowed[there]
+        if dr and dc:  # diagonal: both side cells must be free (no corner cutting)
+            edge &= allowed[dr:h, c_lo:c_hi] & allowed[0 : h - dr, c_lo + dc : c_hi + dc]
+        source = local_of_window[here][edge]
+        targets[source, k] = local_of_window[there][edge]
+        step_m = res * math.hypot(dr, dc)
+        weights[source, k] = step_m * (corridor.cost[here][edge] + corridor.cost[there][edge]) / 2
+    present = targets >= 0
+    indptr = np.concatenate([[0], np.cumsum(present.sum(axis=1))])
+    graph = csr_matrix((weights[present], targets[present], indptr), shape=(n, n))
     return graph, local_of_window, window_rc
 
 

@@ -496,6 +496,7 @@ class _VehicleTrails:
     def __init__(self, spacing_m: float = 0.25):
         self._spacing_m = spacing_m
         self._trails: dict[str, list[tuple[float, float]]] = {}  # newest last
+        self._kept_m: dict[str, float] = {}  # the length each trail was last trimmed to
 
     def update(self, fronts: dict[str, tuple[float, float]], keep_m: dict[str, float]) -> None:
         """Record this step's fronts; forget vehicles not seen now; keep ``keep_m`` of each."""
@@ -504,9 +505,14 @@ class _VehicleTrails:
             trail = self._trails.get(vid, [])
             if not trail or math.dist(trail[-1], front) >= self._spacing_m:
                 trail.append(front)
-            _trim(trail, keep_m[vid])
+                _trim(trail, keep_m[vid])
+            elif keep_m[vid] != self._kept_m.get(vid):
+                _trim(trail, keep_m[vid])
+            # (an unchanged trail of an unchanged length stays trimmed: most cars in range
+            # stand or crawl, and trimming each of them every step was a tenth of the bridge)
             trails[vid] = trail
         self._trails = trails
+        self._kept_m = dict(keep_m)
 
     def rear(self, vid: str, front: tuple[float, float], length_m: float):
         """The point ``length_m`` behind ``front`` along the trail; None if it is shorter."""

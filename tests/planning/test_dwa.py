@@ -9,7 +9,16 @@ from hypothesis import strategies as st
 
 from rcr_sumo.errors import PlanningError
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
-from rcr_sumo.planning.dwa import Circle, DwaConfig, RobotState, dwa_control, lookahead_point
+import shapely
+
+from rcr_sumo.planning.dwa import (
+    Circle,
+    DwaConfig,
+    RobotState,
+    distance_to_polyline,
+    dwa_control,
+    lookahead_point,
+)
 from rcr_sumo.planning.global_path import CostMapConfig, build_corridor
 from rcr_sumo.regions.growing import grow_regions
 from rcr_sumo.sim.interface import Pose
@@ -164,3 +173,24 @@ def test_lookahead_point_walks_along_the_path_and_waits_at_sharp_corners():
 def test_config_is_validated(bad):
     with pytest.raises(PlanningError):
         DwaConfig(**bad)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    vertices=st.integers(1, 60),
+    step_m=st.floats(0.1, 30.0),
+    spread_m=st.floats(0.0, 40.0),
+)
+def test_distance_to_polyline_is_the_distance_to_its_nearest_segment(
+    seed, vertices, step_m, spread_m
+):
+    # The nearest segment is searched among the segments near the points only: it must be
+    # the nearest of all of them, as shapely measures it.
+    rng = np.random.default_rng(seed)
+    path = np.cumsum(rng.normal(0.0, step_m, (vertices, 2)), axis=0)
+    centre = path[rng.integers(vertices)] + rng.normal(0.0, 5.0, 2)
+    points = centre + rng.normal(0.0, spread_m + 1e-3, (int(rng.integers(1, 200)), 2))
+    line = shapely.Point(path[0]) if vertices == 1 else shapely.LineString(path)
+    expected = shapely.distance(line, shapely.points(points))
+    assert np.allclose(distance_to_polyline(points, path), expected, rtol=0, atol=1e-9)
