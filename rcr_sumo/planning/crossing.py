@@ -296,7 +296,9 @@ def vehicle_conflict(
     near = now - np.hypot(vx, vy) * horizon_s < reach
     if not near.any():
         return None
-    idx = np.flatnonzero(near)
+    idx = np.flatnonzero(near & _sweep_may_touch(line_xy_m, cx, cy, vx, vy, horizon_s, reach))
+    if not idx.size:
+        return None
     t = np.append(np.arange(0.0, horizon_s, config.prediction_step_s), horizon_s)
     px = cx[idx][:, None] + vx[idx][:, None] * t[None, :]
     py = cy[idx][:, None] + vy[idx][:, None] * t[None, :]
@@ -305,6 +307,18 @@ def vehicle_conflict(
     if not hit.any():
         return None
     return circles[int(idx[np.argmax(hit)])][0]
+
+
+def _sweep_may_touch(line_xy_m, cx, cy, vx, vy, horizon_s: float, reach) -> np.ndarray:
+    """Per circle, whether its straight sweep over the horizon passes within ``reach`` of the
+    line's bounding box: the ones that do not cannot come within ``reach`` of the line at
+    any predicted time, and need no sampling (most of a crossing's vehicles)."""
+    x_lo, y_lo = line_xy_m.min(axis=0)
+    x_hi, y_hi = line_xy_m.max(axis=0)
+    ex, ey = cx + vx * horizon_s, cy + vy * horizon_s
+    dx = np.maximum(0.0, np.maximum(np.minimum(cx, ex) - x_hi, x_lo - np.maximum(cx, ex)))
+    dy = np.maximum(0.0, np.maximum(np.minimum(cy, ey) - y_hi, y_lo - np.maximum(cy, ey)))
+    return np.hypot(dx, dy) < reach + 1e-9
 
 
 def decide_crossing(

@@ -5,9 +5,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rcr_sumo.errors import PlanningError, SimulationError
 from rcr_sumo.maps.semantic_map import Label
+from rcr_sumo.planning import crossing
 from rcr_sumo.planning.crossing import (
     RED_SIGNAL,
     SIGNAL_ENDING,
@@ -155,6 +158,26 @@ def test_the_gap_covers_the_crossing_time_plus_min_gap():
         x0 = 30.0 - reach_m - 10.0 * (horizon_s + margin_s)
         decision = decide_crossing(stretch, 0.0, [_car(x0, 21.0, 10.0)], None, CONFIG)
         assert decision.wait is waits, margin_s
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), cars=st.integers(1, 12), horizon_s=st.floats(0.5, 30.0))
+def test_skipping_vehicles_whose_sweep_misses_the_line_changes_no_verdict(seed, cars, horizon_s):
+    # The cut is only for speed: every verdict (and the vehicle named) is the one of
+    # sampling every vehicle's prediction.
+    rng = np.random.default_rng(seed)
+    line = np.array([[30.0, 16.0], [30.0, 26.0]]) + rng.normal(0.0, 3.0, 2)
+    vehicles = []
+    for i in range(cars):  # each passes a few metres from the line at some time, or later
+        velocity = rng.normal(0.0, 8.0, 2)
+        passing = line[0] + rng.uniform(0, 1) * (line[1] - line[0]) + rng.normal(0.0, 3.0, 2)
+        start = passing - velocity * rng.uniform(0.0, 1.5 * horizon_s)
+        vehicles.append(_car(*start, *velocity, name=f"car{i}"))
+    found = vehicle_conflict(line, vehicles, horizon_s, CONFIG)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(crossing, "_sweep_may_touch", lambda *args: True)
+        sampled = vehicle_conflict(line, vehicles, horizon_s, CONFIG)
+    assert (found and found.obstacle_id) == (sampled and sampled.obstacle_id)
 
 
 def test_path_samples_locate_and_cut_the_path():
