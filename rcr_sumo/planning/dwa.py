@@ -389,13 +389,19 @@ def _segments_that_can_be_closest(points: np.ndarray, a: np.ndarray, b: np.ndarr
 
 
 def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(M, K) distances of M points to K segments from a[k] to b[k]."""
-    a, b = a[None], b[None]
-    ab = b - a
-    p = points[:, None, :]
-    fraction = np.clip(((p - a) * ab).sum(axis=2) / np.maximum((ab**2).sum(axis=2), 1e-12), 0, 1)
-    closest = a + fraction[..., None] * ab
-    return np.sqrt(((closest - p) ** 2).sum(axis=2))
+    """(M, K) distances of M points to K segments from a[k] to b[k].
+
+    In x and y components (numpy's sums over an axis of two cost more than the arithmetic),
+    with the operations in the order of the vector form, so the results are the same bits.
+    """
+    ax, ay = a[:, 0][None], a[:, 1][None]
+    abx, aby = (b[:, 0] - a[:, 0])[None], (b[:, 1] - a[:, 1])[None]
+    px, py = points[:, 0][:, None], points[:, 1][:, None]
+    length_sq = np.maximum(abx * abx + aby * aby, 1e-12)
+    fraction = np.clip(((px - ax) * abx + (py - ay) * aby) / length_sq, 0, 1)
+    ex = ax + fraction * abx - px
+    ey = ay + fraction * aby - py
+    return np.sqrt(ex * ex + ey * ey)
 
 
 def remaining_path(path_xy_m: np.ndarray, xy_m) -> np.ndarray:
