@@ -170,7 +170,9 @@ class SemanticMap:
             arrays["segments"] = self.segments
         # A file of its own per writer: the workers of a batch on a fresh clone all cache the
         # same map at once, and with one shared ".partial" name the second rename failed.
-        handle, partial = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
+        handle, partial = tempfile.mkstemp(
+            dir=path.parent, prefix=f".{path.name}.", suffix=".partial"
+        )
         try:
             with os.fdopen(handle, "wb") as out:
                 np.savez_compressed(out, **arrays)

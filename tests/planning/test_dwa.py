@@ -4,13 +4,12 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rcr_sumo.errors import PlanningError
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
-import shapely
-
 from rcr_sumo.planning.dwa import (
     Circle,
     DwaConfig,

@@ -32,7 +32,8 @@ def test_a_trial_through_the_relaxed_region_gets_its_grid_path():
 
 def test_a_trial_whose_plan_avoids_the_relaxed_region_gets_no_grid_path():
     # The goal is along the same sidewalk: allowing the grass beside it changes no plan.
-    grass, (plan, path), (same_plan, through) = _trial((55.0, 16.5), Label.GRASS, START_XY[0:1] + (13.5,))
+    beside_start = (START_XY[0], 13.5)
+    grass, (plan, path), (same_plan, through) = _trial((55.0, 16.5), Label.GRASS, beside_start)
     assert plan.found and grass not in plan.regions
     assert path is not None and path.found  # asked without through_region, it is planned
     assert same_plan.regions == plan.regions and through is None
