@@ -84,6 +84,7 @@ WAITING_S = 1.0e7  # the home stage's wait: longer than any episode
 SUBSCRIPTION_MARGIN_M = 10.0
 STREETS_FORMAT_VERSION = 2  # 2: bicycle-only lanes are no longer roads
 _WALKING_AREA_SUFFIX = re.compile(r"_w\d+$")  # SUMO's walking area edge ids: ":J_w0"
+_CROSSING_SUFFIX = re.compile(r"_c\d+$")  # and its crossings': ":J_c0"
 # how near a crossing's ends the person is placed from a fresh home route (SumoWorld._place)
 CROSSING_END_ZONE_M = 1.5
 
@@ -906,7 +907,7 @@ class SumoWorld(UnicycleAgent):
                 pose.x_m, pose.y_m
             )
             if self._keep_route != KEEP_ROUTE_FREE_HOME and (
-                keep_route != self._keep_route or near_end or self._on_walking_area()
+                keep_route != self._keep_route or near_end or self._on_pedestrian_junction_edge()
             ):
                 self._return_home()
             libsumo.person.moveToXY(
@@ -921,16 +922,26 @@ class SumoWorld(UnicycleAgent):
         self._keep_route = keep_route
         self.keep_route_counts[keep_route] = self.keep_route_counts.get(keep_route, 0) + 1
 
-    def _on_walking_area(self) -> bool:
-        """Whether SUMO has the person on a walking area (``:<junction>_w<n>``).
+    def _on_pedestrian_junction_edge(self) -> bool:
+        """Whether SUMO has the person on a walking area (``:<junction>_w<n>``), or on a
+        crossing (``:<junction>_c<n>``) while it is free to take any lane (keepRoute 6).
 
         keepRoute 6 can map a point of a road lane that overlaps a junction's corner onto
         the walking area there, with a route (road, crossing) of its own making; on
-        town10hd the person sat there 67 steps, then libsumo segfaulted. From the home
-        route each time, it did not.
+        town10hd the person sat there 67 steps, then libsumo segfaulted. It can also map a
+        road point beside a crossing onto the crossing, with a route (walking area, walking
+        area) of its own: on downtown, the next keepRoute 6 move segfaulted. From the home
+        route each time, neither did. (keepRoute 0 on a crossing keeps its route: reset
+        there every step, vehicles drove through a person standing on it.)
         """
         road = libsumo.person.getRoadID(AGENT_PERSON_ID)
-        return road.startswith(":") and _WALKING_AREA_SUFFIX.search(road) is not None
+        if not road.startswith(":"):
+            return False
+        if _WALKING_AREA_SUFFIX.search(road) is not None:
+            return True
+        return self._keep_route == KEEP_ROUTE_FREE_ANY_LANE and (
+            _CROSSING_SUFFIX.search(road) is not None
+        )
 
     def _return_home(self) -> None:
         """Make the home edge the route again (keepRoute 0/6 replaced it by a town lane)."""

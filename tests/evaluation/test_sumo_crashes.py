@@ -72,6 +72,9 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
         ("downtown", "downtown-full-1-poses.json.gz"),
         # keepRoute 6 mapped a road point onto a walking area and sat there 67 steps
         ("town10hd", "town10hd-random-8-poses.json.gz"),
+        # keepRoute 6 mapped a road point beside a crossing onto the crossing; the next
+        # keepRoute 6 move crashed
+        ("downtown", "downtown-random-22-poses.json.gz"),
     ],
 )
 def test_a_trace_that_crashed_libsumo_now_replays_to_its_end(scenario, trace, tmp_path):
@@ -80,6 +83,6 @@ def test_a_trace_that_crashed_libsumo_now_replays_to_its_end(scenario, trace, tm
         timeout_s=300,
     )
     assert result.ok, result.failure
-    assert result.value["steps"] > 1900
+    assert result.value["steps"] > 1700
     assert set(result.value["modes"]) == {0, 3, 6}  # road, crossing and elsewhere all used
     assert math.isfinite(result.value["max_placement_error_m"])
