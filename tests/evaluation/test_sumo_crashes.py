@@ -75,6 +75,14 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
         # keepRoute 6 mapped a road point beside a crossing onto the crossing; the next
         # keepRoute 6 move crashed
         ("downtown", "downtown-random-22-poses.json.gz"),
+        # Not fixed yet: keepRoute 0 along a crossing, from the (walking area, walking
+        # area) route SUMO made for the move before, 1.5 m in from the crossing's end. (From
+        # the home route at every step instead, vehicles did not see the person.)
+        pytest.param(
+            "downtown",
+            "downtown-reactive-37-poses.json.gz",
+            marks=pytest.mark.xfail(strict=True, reason="libsumo segfaults: a known crash"),
+        ),
     ],
 )
 def test_a_trace_that_crashed_libsumo_now_replays_to_its_end(scenario, trace, tmp_path):
