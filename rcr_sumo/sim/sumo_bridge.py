@@ -1008,18 +1008,26 @@ class SumoWorld(UnicycleAgent):
         return links
 
 
+def _phases_keeping(
+    phases: Sequence[tuple[float, str]], index: int, link_index: int, state: str, direction: int
+) -> list[int]:
+    """The phases right after (``direction`` +1) or before (-1) phase ``index`` that keep
+    showing ``state`` on the link, nearest first, going round the cycle at most once."""
+    kept = []
+    for step in range(1, len(phases)):
+        candidate = (index + direction * step) % len(phases)
+        states = phases[candidate][1]
+        if link_index >= len(states) or _signal_name(states[link_index]) != state:
+            break
+        kept.append(candidate)
+    return kept
+
+
 def _same_state_s(
     phases: Sequence[tuple[float, str]], index: int, link_index: int, state: str, direction: int
 ) -> float:
-    """How long the phases after (``direction`` +1) or before (-1) phase ``index`` keep
-    showing ``state`` on the link, going round the cycle at most once."""
-    total_s = 0.0
-    for step in range(1, len(phases)):
-        duration_s, states = phases[(index + direction * step) % len(phases)]
-        if link_index >= len(states) or _signal_name(states[link_index]) != state:
-            break
-        total_s += duration_s
-    return total_s
+    """How long the phases after (+1) or before (-1) phase ``index`` keep showing ``state``."""
+    return sum(phases[i][0] for i in _phases_keeping(phases, index, link_index, state, direction))
 
 
 def _clearance_after_green_s(
@@ -1028,12 +1036,7 @@ def _clearance_after_green_s(
     """Seconds from the end of the green run phase ``index`` is in (for ``link_index``) to
     the first phase that gives green to a vehicle link held red at that green's end."""
     count = len(phases)
-    last = index
-    for step in range(1, count):
-        candidate = (index + step) % count
-        if _signal_name(phases[candidate][1][link_index]) != "green":
-            break
-        last = candidate
+    last = ([index] + _phases_keeping(phases, index, link_index, "green", +1))[-1]
     end_states = phases[last][1]
     held = [i for i, c in enumerate(end_states) if c in "rs" and i not in walkers]
     total_s = 0.0
