@@ -55,9 +55,14 @@ def figure7(table: pd.DataFrame, map_name: str, output: str | Path) -> Path:
     x = np.arange(len(methods))
     fig, (ax_a, ax_b, ax_c) = plt.subplots(1, 3, figsize=(13, 4))
     try:
-        ax_a.bar(x, rows["success_pct"].fillna(0.0), color="#1f5fd1")
+        success = rows["success_pct"].fillna(0.0).to_numpy(dtype=float)
+        ax_a.bar(x, success, color="#1f5fd1")
+        if {"success_ci_low_pct", "success_ci_high_pct"} <= set(rows.columns):
+            below = success - rows["success_ci_low_pct"].fillna(0.0).to_numpy(dtype=float)
+            above = rows["success_ci_high_pct"].fillna(0.0).to_numpy(dtype=float) - success
+            ax_a.errorbar(x, success, yerr=[below, above], fmt="none", ecolor="black", capsize=4)
         ax_a.set_ylim(0, 105)
-        ax_a.set_ylabel("success rate [%]")
+        ax_a.set_ylabel("success rate [%] (bars: 95% interval)")
         ax_a.set_title("(a) success rate")
         bottom = np.zeros(len(methods))
         for label, colour in CLASS_COLOURS.items():

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pandas as pd
+from scipy.stats import norm
 
 from rcr_sumo.errors import RecordingError
 
@@ -24,6 +26,8 @@ TABLE1_COLUMNS = (
     "method",
     "n_episodes",
     "success_pct",
+    "success_ci_low_pct",
+    "success_ci_high_pct",
     "road_m",
     "crosswalk_m",
     "grass_m",
@@ -51,6 +55,7 @@ _HEADERS = {
     "method": "method",
     "n_episodes": "n",
     "success_pct": "success %",
+    "success_ci_pct": "success 95% interval",
     "road_m": "road m",
     "crosswalk_m": "crosswalk m",
     "grass_m": "grass m",
@@ -60,7 +65,12 @@ _HEADERS = {
     "min_vehicle_distance_median_m": "min vehicle dist. (median) m",
     "kerb_wait_s_per_episode": "kerb wait s / ep",
     "incomplete_logs": "incomplete logs",
+    # rcr_sumo.analysis.compare
+    "reference_only": "only reference",
+    "method_only": "only method",
+    "p_value": "p (McNemar)",
 }
+_TEXT_COLUMNS = ("map", "method", "reference")
 _DECIMALS = {
     "success_pct": 1,
     "collisions_per_episode": 2,
@@ -69,9 +79,36 @@ _DECIMALS = {
 }
 
 
-def _method_rank(method: str) -> tuple[int, str]:
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson's score interval of a success probability, as fractions; (nan, nan) for n=0.
+
+    It stays inside [0, 1] and near its nominal coverage at 0 or 100 % and at a few dozen
+    episodes, where the normal approximation does neither."""
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
+    if not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n, got {successes} of {n}")
+    if n == 0:
+        return math.nan, math.nan
+    z = float(norm.ppf(0.5 + confidence / 2))
+    p = successes / n
+    denominator = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denominator
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
+    # At 0 or n successes the interval's end is 0 or 1 exactly (rounding leaves ~1e-17).
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return low, high
+
+
+def method_rank(method: str) -> tuple[int, str]:
     key = method.lower().replace("_", "-")
     return (METHOD_ORDER.index(key), "") if key in METHOD_ORDER else (len(METHOD_ORDER), key)
+
+
+def _percent_interval(successes: int, n: int) -> dict:
+    low, high = wilson_interval(successes, n)
+    return {"success_ci_low_pct": 100.0 * low, "success_ci_high_pct": 100.0 * high}
 
 
 def _mean(series: pd.Series) -> float:
@@ -90,6 +127,7 @@ def _row(map_name: str, method: str, group: pd.DataFrame, over: str) -> dict:
         "method": method,
         "n_episodes": len(done),
         "success_pct": 100.0 * success.mean() if len(done) else math.nan,
+        **_percent_interval(int(success.sum()), len(done)),
         "road_m": road,
         "crosswalk_m": crosswalk,
         "grass_m": grass,
@@ -116,7 +154,7 @@ def table1(episodes: pd.DataFrame, *, over: str = "all") -> pd.DataFrame:
         _row(str(map_name), str(method), group, over)
         for (map_name, method), group in episodes.groupby(["map", "method"], sort=False)
     ]
-    rows.sort(key=lambda r: (r["map"], _method_rank(r["method"])))
+    rows.sort(key=lambda r: (r["map"], method_rank(r["method"])))
     return pd.DataFrame.from_records(rows, columns=TABLE1_COLUMNS)
 
 
@@ -125,16 +163,35 @@ def _cell(column: str, value) -> str:
         return value
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
-    if column in ("n_episodes", "incomplete_logs"):
+    if column == "p_value":
+        return "<0.001" if value < 0.001 else f"{float(value):.3f}"
+    if column in ("n_episodes", "incomplete_logs") or isinstance(value, (int, np.integer)):
         return str(int(value))
     return f"{float(value):.{_DECIMALS.get(column, 2)}f}"
 
 
+def _interval_text(low: float, high: float) -> str:
+    return "-" if math.isnan(low) or math.isnan(high) else f"{low:.1f}-{high:.1f}"
+
+
 def format_table(table: pd.DataFrame) -> str:
-    """A table from :func:`table1` as GitHub markdown (NaN shows as ``-``)."""
+    """A table of this module or :mod:`rcr_sumo.analysis.compare` as GitHub markdown.
+
+    NaN shows as ``-``; the success interval's two columns show as one ("45.1-71.9")."""
+    table = table.copy()
+    if {"success_ci_low_pct", "success_ci_high_pct"} <= set(table.columns):
+        text = [
+            _interval_text(low, high)
+            for low, high in zip(
+                table["success_ci_low_pct"], table["success_ci_high_pct"], strict=True
+            )
+        ]
+        at = list(table.columns).index("success_ci_low_pct")
+        table = table.drop(columns=["success_ci_low_pct", "success_ci_high_pct"])
+        table.insert(at, "success_ci_pct", text)
     columns = list(table.columns)
     header = "| " + " | ".join(_HEADERS.get(c, c) for c in columns) + " |"
-    rule = "|" + "|".join("---" if c in ("map", "method") else "---:" for c in columns) + "|"
+    rule = "|" + "|".join("---" if c in _TEXT_COLUMNS else "---:" for c in columns) + "|"
     body = [
         "| " + " | ".join(_cell(c, row[c]) for c in columns) + " |" for _, row in table.iterrows()
     ]

@@ -11,10 +11,14 @@ import sys
 from pathlib import Path
 from typing import IO
 
+from rcr_sumo.analysis.compare import outcome_table, paired_comparison
 from rcr_sumo.analysis.load import LogSet, load_logs
 from rcr_sumo.analysis.tables import format_table, table1
 
-HELP = "read episode logs: print the paper's Table 1 per map and method; write CSVs and plots"
+HELP = (
+    "read episode logs: print the paper's Table 1 per map and method, how episodes ended and a "
+    "paired comparison of the methods; write CSVs and plots"
+)
 CSV_TABLES = ("episodes", "steps", "relaxations")
 
 
@@ -27,7 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         metavar="DIR",
-        help="write episodes.csv, steps.csv, relaxations.csv and table1.csv into DIR",
+        help="write episodes.csv, steps.csv, relaxations.csv, table1.csv, outcomes.csv and "
+        "paired.csv into DIR",
     )
     parser.add_argument(
         "--plots",
@@ -42,10 +47,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="all",
         help="average the violation distances over all episodes (default) or successful ones",
     )
+    parser.add_argument(
+        "--reference",
+        default="reactive",
+        metavar="METHOD",
+        help="the method the others are compared with, pair by pair (default: reactive)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    analyze(args.logs, over=args.over, csv_dir=args.csv, plots_dir=args.plots)
+    analyze(
+        args.logs,
+        over=args.over,
+        reference=args.reference,
+        csv_dir=args.csv,
+        plots_dir=args.plots,
+    )
     return 0
 
 
@@ -53,12 +70,14 @@ def analyze(
     paths,
     *,
     over: str = "all",
+    reference: str = "reactive",
     csv_dir: Path | None = None,
     plots_dir: Path | None = None,
     out: IO[str] | None = None,
     err: IO[str] | None = None,
 ) -> LogSet:
-    """Load, report problems on ``err``, print Table 1 on ``out``, write CSVs and plots.
+    """Load, report problems on ``err``; print Table 1, the outcomes and the paired
+    comparison with ``reference`` on ``out``; write CSVs and plots.
 
     Raises RecordingError (an RcrError) when no log at all is readable.
     """
@@ -76,8 +95,22 @@ def analyze(
         file=out,
     )
     out.write(format_table(table))
+    outcomes = outcome_table(logs.episodes)
+    print("\nHow the episodes ended (logs per outcome):", file=out)
+    out.write(format_table(outcomes))
+    paired = paired_comparison(logs.episodes, reference)
+    if len(paired):
+        print(
+            f"\n{reference} against each method on the start/goal pairs both ran (episodes that "
+            "reached the goal; McNemar's exact test on the pairs only one solved):",
+            file=out,
+        )
+        out.write(format_table(paired))
+    else:
+        print(f"\nno paired comparison: no map has complete {reference} episodes", file=out)
     if csv_dir is not None:
-        for path in write_csvs(logs, table, csv_dir):
+        extra = {"outcomes": outcomes, "paired": paired}
+        for path in write_csvs(logs, table, csv_dir, extra):
             print(f"wrote {path}", file=out)
     if plots_dir is not None:
         from rcr_sumo.analysis.plots import write_plots  # matplotlib only when asked
@@ -88,9 +121,10 @@ def analyze(
     return logs
 
 
-def write_csvs(logs: LogSet, table, folder: Path) -> list[Path]:
+def write_csvs(logs: LogSet, table, folder: Path, extra: dict | None = None) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     frames = {name: getattr(logs, name) for name in CSV_TABLES} | {"table1": table}
+    frames |= extra or {}
     written = []
     for name, frame in frames.items():
         path = folder / f"{name}.csv"

@@ -21,7 +21,8 @@ def _logs(folder, n=4):
     for i in range(n):
         logmaker.write_full_log(
             folder / f"ep{i}",
-            episode=logmaker.episode_info(f"e{i}", "grid", METHODS[i % 2], i),
+            # e0/e1 and e2/e3 run the same start/goal pair (episode 0 and 1) by two methods
+            episode=logmaker.episode_info(f"e{i}", "grid", METHODS[i % 2], 7, episode=i // 2),
             result=logmaker.result_dict(success=i != 1, road_m=float(i)),
         )
     return folder
@@ -35,10 +36,15 @@ def test_analyze_prints_table1_and_writes_csvs_and_pngs(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert code == 0, err
     assert err == ""
-    assert "| map | method | n | success % | road m | crosswalk m | grass m | total m |" in out
-    assert "| grid | zero | 2 | 100.0 | 1.00 | 2.00 | 0.00 | 3.00 |" in out
-    assert "| grid | reactive | 2 | 50.0 | 2.00 | 2.00 | 0.00 | 4.00 |" in out
-    for name in ("episodes", "steps", "relaxations", "table1"):
+    header = "| map | method | n | success % | success 95% interval | road m | crosswalk m |"
+    assert header in out
+    # Wilson's interval of 2 of 2 and 1 of 2 (worked by hand)
+    assert "| grid | zero | 2 | 100.0 | 34.2-100.0 | 1.00 | 2.00 | 0.00 | 3.00 |" in out
+    assert "| grid | reactive | 2 | 50.0 | 9.5-90.5 | 2.00 | 2.00 | 0.00 | 4.00 |" in out
+    assert "| map | method | logs | goal reached | time limit |" in out
+    # pair 0: zero reached the goal, reactive not; pair 1: both did
+    assert "| grid | zero | reactive | 2 | 1 | 0 | 1 | 0 | 1.000 |" in out
+    for name in ("episodes", "steps", "relaxations", "table1", "outcomes", "paired"):
         assert (tmp_path / "csv" / f"{name}.csv").is_file()
     episodes = pd.read_csv(tmp_path / "csv" / "episodes.csv")
     assert sorted(episodes["episode_id"]) == ["e0", "e1", "e2", "e3"]
@@ -53,7 +59,7 @@ def test_over_successful_averages_the_successes_only(tmp_path, capsys):
     logs = _logs(tmp_path / "logs")
     assert main(["analyze", str(logs), "--over", "successful"]) == 0
     out = capsys.readouterr().out
-    assert "| grid | reactive | 2 | 50.0 | 3.00 |" in out  # e3 alone (road 3)
+    assert "| grid | reactive | 2 | 50.0 | 9.5-90.5 | 3.00 |" in out  # e3 alone (road 3)
 
 
 def test_a_truncated_log_is_reported_and_the_rest_analysed(tmp_path, capsys):
@@ -70,8 +76,8 @@ def test_a_truncated_log_is_reported_and_the_rest_analysed(tmp_path, capsys):
     assert any(str(cut) in line and "incomplete" in line for line in lines), err
     assert any("notes.mcap" in line and "not an MCAP file" in line for line in lines), err
     assert all(line.startswith("warning: ") for line in lines)
-    assert "| grid | zero | 1 | 100.0 | 2.00 |" in out  # ep2; the cut ep0 is no episode
-    assert "| grid | reactive | 1 | 0.0 | 1.00 |" in out
+    assert "| grid | zero | 1 | 100.0 | 20.7-100.0 | 2.00 |" in out  # ep2; the cut ep0 is none
+    assert "| grid | reactive | 1 | 0.0 | 0.0-79.3 | 1.00 |" in out
 
 
 @pytest.mark.parametrize("name", ["readme.txt", "fake.mcap"])

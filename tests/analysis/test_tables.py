@@ -88,9 +88,9 @@ def test_table1_over_successful_episodes_only():
 def test_format_table_is_markdown():
     text = format_table(table1(_episodes()))
     lines = text.strip().splitlines()
-    assert lines[0].startswith("| map | method | n | success % | road m |")
+    assert lines[0].startswith("| map | method | n | success % | success 95% interval | road m |")
     assert lines[1].startswith("|---|---|---:|")
-    assert lines[2].startswith("| downtown | random | 1 | 100.0 | 5.00 | 5.00 | 0.00 | 10.00 |")
+    assert lines[2].startswith("| downtown | random | 1 | 100.0 | 20.7-100.0 | 5.00 | 5.00 |")
     zero = next(line for line in lines if "| zero |" in line)
     assert zero.split("|")[-3].strip() == "-"  # no vehicle ever seen: no median
     assert len(lines) == 6

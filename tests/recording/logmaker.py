@@ -14,9 +14,14 @@ STEP_DT_S = 0.1
 
 
 def episode_info(
-    episode_id: str = "e0", map_name: str = "grid", method: str = "reactive", seed: int = 0
+    episode_id: str = "e0",
+    map_name: str = "grid",
+    method: str = "reactive",
+    seed: int = 0,
+    episode: int | None = None,
 ) -> dict:
-    return {"episode_id": episode_id, "map": map_name, "method": method, "seed": seed}
+    info = {"episode_id": episode_id, "map": map_name, "method": method, "seed": seed}
+    return info if episode is None else info | {"episode": episode}
 
 
 def small_map() -> SemanticMap:
@@ -37,7 +42,7 @@ def result_dict(
 ) -> dict:
     return {
         "success": success,
-        "reason": "goal reached" if success else "timeout",
+        "reason": "goal reached" if success else "time limit 300 s",
         "time_s": 12.5,
         "path_length_m": 20.0,
         "distance_m": {

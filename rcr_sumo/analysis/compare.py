@@ -1,0 +1,144 @@
+"""How the episodes ended, and how far two methods' success rates really differ.
+
+(The success rate's confidence interval is in Table 1, see
+:func:`rcr_sumo.analysis.tables.wilson_interval`.)
+
+- **Outcomes**: why the episodes ended (goal, time limit, collision, no plan, ...), per map
+  and method: a success rate says nothing of how the others failed.
+- **Paired comparison**: every method runs the same start/goal pairs (episode *i* of
+  every method has the same pair, see ``rcr-sumo eval``), so two methods are compared pair
+  by pair: in how many pairs both reached the goal, only one of them, or neither.
+  McNemar's exact test asks whether the pairs only one method solved split evenly; its
+  p-value is the two-sided binomial probability of a split at least as uneven.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+from scipy.stats import binomtest
+
+from rcr_sumo.analysis.tables import method_rank
+from rcr_sumo.errors import RecordingError
+
+# Why an episode ended, from the reason its result gives (see rcr_sumo.evaluation.episode).
+GOAL, TIME_LIMIT, COLLISION, NO_PLAN, VIOLATED, CRASHED, INCOMPLETE, OTHER = (
+    "goal reached",
+    "time limit",
+    "collision",
+    "no plan",
+    "task violated",
+    "crashed",
+    "incomplete log",
+    "other",
+)
+OUTCOMES = (GOAL, TIME_LIMIT, COLLISION, NO_PLAN, VIOLATED, CRASHED, INCOMPLETE, OTHER)
+_REASON_PREFIXES = (
+    ("goal reached", GOAL),
+    ("time limit", TIME_LIMIT),
+    ("collision", COLLISION),
+    ("no_plan", NO_PLAN),
+    ("violated", VIOLATED),
+    ("worker failed", CRASHED),
+)
+PAIRED_COLUMNS = (
+    "map",
+    "method",
+    "reference",
+    "pairs",
+    "both",
+    "reference_only",
+    "method_only",
+    "neither",
+    "p_value",
+)
+
+
+def outcome_of(reason: str, complete: bool) -> str:
+    """The outcome class of one episode from its result's reason."""
+    if not complete:
+        return INCOMPLETE
+    text = str(reason).strip().lower()
+    for prefix, outcome in _REASON_PREFIXES:
+        if text.startswith(prefix):
+            return outcome
+    return OTHER
+
+
+def outcome_table(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Per (map, method): how many logs ended in each outcome (columns: :data:`OUTCOMES`,
+    those that never occur left out; incomplete logs included, as ``incomplete log``)."""
+    _require(episodes, ("map", "method", "complete", "reason"), "outcome_table")
+    outcome = [
+        outcome_of(r, bool(c))
+        for r, c in zip(episodes["reason"], episodes["complete"], strict=True)
+    ]
+    counts = (
+        pd.DataFrame({"map": episodes["map"], "method": episodes["method"], "outcome": outcome})
+        .groupby(["map", "method", "outcome"], sort=False)
+        .size()
+        .unstack("outcome", fill_value=0)
+    )
+    present = [o for o in OUTCOMES if o in counts.columns]
+    table = counts.reindex(columns=present).reset_index()
+    table.insert(2, "logs", table[present].sum(axis=1))
+    return _sorted(table)
+
+
+def paired_comparison(episodes: pd.DataFrame, reference: str = "reactive") -> pd.DataFrame:
+    """``reference`` against every other method of each map, over the start/goal pairs both
+    have a complete log of (columns: :data:`PAIRED_COLUMNS`). A pair is an ``episode``
+    number under one ``seed`` (where the table has seeds); episodes without a number pair
+    with nothing. Maps without the reference method give no rows."""
+    _require(episodes, ("map", "method", "complete", "success", "episode"), "paired_comparison")
+    keys = [c for c in ("seed", "episode") if c in episodes.columns]
+    done = episodes[episodes["complete"].astype(bool) & episodes["episode"].notna()]
+    success = done["success"].astype("boolean").fillna(False).astype(bool)
+    done = done.assign(_success=success)
+    rows = []
+    for map_name, on_map in done.groupby("map", sort=True):
+        by_method = {
+            str(method): group.drop_duplicates(keys).set_index(keys)["_success"]
+            for method, group in on_map.groupby("method", sort=False)
+        }
+        if reference not in by_method:
+            continue
+        ours = by_method[reference]
+        for method, theirs in by_method.items():
+            if method != reference:
+                rows.append(_paired_row(str(map_name), method, reference, ours, theirs))
+    table = pd.DataFrame.from_records(rows, columns=PAIRED_COLUMNS)
+    return _sorted(table) if len(table) else table
+
+
+def _paired_row(map_name, method, reference, ref: pd.Series, other: pd.Series) -> dict:
+    ref, other = ref.align(other, join="inner")
+    both = int((ref & other).sum())
+    reference_only = int((ref & ~other).sum())
+    method_only = int((~ref & other).sum())
+    discordant = reference_only + method_only
+    p_value = binomtest(reference_only, discordant, 0.5).pvalue if discordant else 1.0
+    return {
+        "map": map_name,
+        "method": method,
+        "reference": reference,
+        "pairs": len(ref),
+        "both": both,
+        "reference_only": reference_only,
+        "method_only": method_only,
+        "neither": len(ref) - both - discordant,
+        "p_value": float(p_value),
+    }
+
+
+def _require(episodes: pd.DataFrame, columns: tuple[str, ...], who: str) -> None:
+    missing = [c for c in columns if c not in episodes.columns]
+    if missing:
+        raise RecordingError(f"{who}: the episode table lacks columns {', '.join(missing)}")
+
+
+def _sorted(table: pd.DataFrame) -> pd.DataFrame:
+    order = sorted(
+        range(len(table)),
+        key=lambda i: (str(table["map"].iat[i]), method_rank(str(table["method"].iat[i]))),
+    )
+    return table.iloc[order].reset_index(drop=True)

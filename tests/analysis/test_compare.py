@@ -1,0 +1,180 @@
+"""Success intervals, outcome classes and the paired comparison, against brute force."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rcr_sumo.analysis.compare import (
+    COLLISION,
+    CRASHED,
+    GOAL,
+    INCOMPLETE,
+    NO_PLAN,
+    OTHER,
+    PAIRED_COLUMNS,
+    TIME_LIMIT,
+    outcome_of,
+    outcome_table,
+    paired_comparison,
+)
+from rcr_sumo.analysis.tables import format_table, table1, wilson_interval
+from rcr_sumo.errors import RecordingError
+
+
+def _wilson_by_inversion(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson's interval from its definition: the p whose score test |p_hat - p| <=
+    z * sqrt(p (1 - p) / n) accepts, found by bisection on each side of p_hat."""
+    p_hat = k / n
+
+    def accepted(p: float) -> bool:
+        return abs(p_hat - p) <= z * math.sqrt(p * (1 - p) / n) + 1e-15
+
+    def edge(inside: float, outside: float) -> float:
+        for _ in range(200):
+            middle = (inside + outside) / 2
+            inside, outside = (middle, outside) if accepted(middle) else (inside, middle)
+        return inside
+
+    low = 0.0 if k == 0 else edge(p_hat, 0.0)
+    high = 1.0 if k == n else edge(p_hat, 1.0)
+    return low, high
+
+
+@given(st.integers(1, 400).flatmap(lambda n: st.tuples(st.integers(0, n), st.just(n))))
+@settings(max_examples=200, deadline=None)
+def test_wilson_interval_is_the_score_test_inversion(case):
+    k, n = case
+    low, high = wilson_interval(k, n)
+    want_low, want_high = _wilson_by_inversion(k, n)
+    assert low == pytest.approx(want_low, abs=1e-9)
+    assert high == pytest.approx(want_high, abs=1e-9)
+    assert 0.0 <= low <= k / n <= high <= 1.0
+
+
+def test_wilson_interval_by_hand_and_bad_input():
+    low, high = wilson_interval(50, 100)
+    assert (round(100 * low, 1), round(100 * high, 1)) == (40.4, 59.6)
+    assert all(math.isnan(v) for v in wilson_interval(0, 0))
+    wider = wilson_interval(50, 100, confidence=0.99)
+    assert wider[0] < low and wider[1] > high
+    for bad in ((5, 4, 0.95), (-1, 4, 0.95), (1, 4, 1.0), (1, 4, 0.0)):
+        with pytest.raises(ValueError):
+            wilson_interval(*bad)
+
+
+@pytest.mark.parametrize(
+    "reason, complete, outcome",
+    [
+        ("goal reached", True, GOAL),
+        ("time limit 600 s", True, TIME_LIMIT),
+        ("collision with a vehicle", True, COLLISION),
+        ("no_plan: no accepting state is reachable from sidewalk_3", True, NO_PLAN),
+        ("worker failed: worker died: killed by SIGSEGV", True, CRASHED),
+        ("something new", True, OTHER),
+        ("goal reached", False, INCOMPLETE),  # no result to trust in a cut log
+    ],
+)
+def test_outcome_classes(reason, complete, outcome):
+    assert outcome_of(reason, complete) == outcome
+
+
+def _episodes(rows) -> pd.DataFrame:
+    columns = ["map", "method", "episode", "complete", "success", "reason"]
+    frame = pd.DataFrame(rows, columns=columns)
+    frame["success"] = frame["success"].astype("boolean")
+    return frame
+
+
+def test_outcome_table_counts_every_log_once():
+    frame = _episodes(
+        [
+            ("grid", "full", 0, True, True, "goal reached"),
+            ("grid", "full", 1, True, False, "collision with a vehicle"),
+            ("grid", "full", 2, False, pd.NA, ""),
+            ("grid", "reactive", 0, True, False, "time limit 300 s"),
+            ("grid", "reactive", 1, True, True, "goal reached"),
+        ]
+    )
+    table = outcome_table(frame).set_index("method")
+    assert list(table.index) == ["full", "reactive"]  # the paper's order
+    assert list(table.columns) == ["map", "logs", GOAL, TIME_LIMIT, COLLISION, INCOMPLETE]
+    assert table.loc["full", [GOAL, COLLISION, INCOMPLETE, TIME_LIMIT]].tolist() == [1, 1, 1, 0]
+    assert table.loc["reactive", "logs"] == 2
+    assert (table[list(table.columns[2:])].sum(axis=1) == table["logs"]).all()
+
+
+def _brute_force_mcnemar(b: int, c: int) -> float:
+    """Two-sided exact p: the probability, under a fair split of the b + c discordant
+    pairs, of every split no more likely than the one seen."""
+    n = b + c
+    if n == 0:
+        return 1.0
+    pmf = [math.comb(n, i) / 2**n for i in range(n + 1)]
+    return min(1.0, sum(p for p in pmf if p <= pmf[b] * (1 + 1e-7)))
+
+
+@given(
+    st.lists(st.tuples(st.booleans(), st.booleans(), st.booleans(), st.booleans()), max_size=60),
+    st.integers(0, 2**32 - 1),
+)
+@settings(max_examples=100, deadline=None)
+def test_paired_comparison_against_counting_by_hand(pairs, seed):
+    """Per episode: (reference succeeded, other succeeded, reference log complete, other
+    log complete); episodes appear in a shuffled order, as logs are read."""
+    rows = []
+    for episode, (ref_ok, other_ok, ref_done, other_done) in enumerate(pairs):
+        rows.append(("m", "reactive", episode, ref_done, ref_ok, ""))
+        rows.append(("m", "full", episode, other_done, other_ok, ""))
+    frame = _episodes(rows) if rows else _episodes([("m", "reactive", 0, True, True, "")])
+    frame = frame.sample(frac=1.0, random_state=np.random.default_rng(seed).integers(2**31))
+    table = paired_comparison(frame)
+    if not rows:
+        assert len(table) == 0
+        return
+    used = [(r, o) for r, o, rd, od in pairs if rd and od]
+    if not (any(p[2] for p in pairs) and any(p[3] for p in pairs)):
+        assert "full" not in set(table["method"])  # a method needs complete logs for a row
+        return
+    row = table.set_index("method").loc["full"]
+    assert row["pairs"] == len(used)
+    assert row["both"] == sum(r and o for r, o in used)
+    assert row["reference_only"] == sum(r and not o for r, o in used)
+    assert row["method_only"] == sum(o and not r for r, o in used)
+    assert row["neither"] == sum(not r and not o for r, o in used)
+    b, c = row["reference_only"], row["method_only"]
+    assert row["p_value"] == pytest.approx(_brute_force_mcnemar(b, c), rel=1e-6)
+
+
+def test_paired_comparison_rows_and_missing_reference():
+    frame = _episodes(
+        [
+            ("a", "reactive", 0, True, True, ""),
+            ("a", "zero", 0, True, False, ""),
+            ("a", "full", 0, True, True, ""),
+            ("b", "zero", 0, True, False, ""),  # no reactive on map b: no rows for it
+        ]
+    )
+    table = paired_comparison(frame)
+    assert tuple(table.columns) == PAIRED_COLUMNS
+    assert list(zip(table["map"], table["method"], strict=True)) == [("a", "full"), ("a", "zero")]
+    assert len(paired_comparison(frame, reference="random")) == 0
+    with pytest.raises(RecordingError, match="lacks columns episode"):
+        paired_comparison(frame.drop(columns=["episode"]))
+
+
+def test_format_table_shows_the_interval_as_one_column_and_p_values():
+    frame = _episodes([("a", "reactive", 0, True, True, ""), ("a", "zero", 0, True, False, "")])
+    for column in ("road_m", "crosswalk_m", "grass_m", "collisions", "near_misses"):
+        frame[column] = 0.0
+    frame["min_vehicle_distance_m"] = math.nan
+    text = format_table(table1(frame))
+    assert "| success % | success 95% interval | road m |" in text
+    assert "| a | zero | 1 | 0.0 | 0.0-79.3 |" in text
+    paired = format_table(paired_comparison(frame))
+    assert "| a | zero | reactive | 1 | 0 | 1 | 0 | 0 | 1.000 |" in paired
