@@ -1,10 +1,13 @@
-"""How the episodes ended, and how far two methods' success rates really differ.
+"""How the episodes ended, where their time went, and how far two methods' success rates
+really differ.
 
 (The success rate's confidence interval is in Table 1, see
 :func:`rcr_sumo.analysis.tables.wilson_interval`.)
 
 - **Outcomes**: why the episodes ended (goal, time limit, collision, no plan, ...), per map
   and method: a success rate says nothing of how the others failed.
+- **Kerb waits**: seconds per episode held before a road or crosswalk, by the crossing
+  guard's reason (red signal, signal about to change, vehicle approaching).
 - **Paired comparison**: every method runs the same start/goal pairs (episode *i* of
   every method has the same pair, see ``rcr-sumo eval``), so two methods are compared pair
   by pair: in how many pairs both reached the goal, only one of them, or neither.
@@ -17,6 +20,7 @@ from __future__ import annotations
 import pandas as pd
 from scipy.stats import binomtest
 
+from rcr_sumo.analysis.load import WAITING_PREFIX
 from rcr_sumo.analysis.tables import method_rank
 from rcr_sumo.errors import RecordingError
 
@@ -82,6 +86,26 @@ def outcome_table(episodes: pd.DataFrame) -> pd.DataFrame:
     table = counts.reindex(columns=present).reset_index()
     table.insert(2, "logs", table[present].sum(axis=1))
     return _sorted(table)
+
+
+def kerb_wait_table(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Per (map, method), over complete episodes that logged their waits: how many, and the
+    mean seconds per episode held at kerbs in all and for each reason (columns
+    ``waiting_<reason>_s``, see :func:`rcr_sumo.analysis.load.waiting_column`)."""
+    _require(episodes, ("map", "method", "complete", "waiting_s"), "kerb_wait_table")
+    reasons = sorted(
+        c
+        for c in episodes.columns
+        if c.startswith(WAITING_PREFIX) and c.endswith("_s") and c != "waiting_s"
+    )
+    logged = episodes[episodes["complete"].astype(bool) & episodes["waiting_s"].notna()]
+    # An episode that logged its waits but never waited for a reason held 0 s for it.
+    seconds = logged[["waiting_s", *reasons]].apply(pd.to_numeric, errors="coerce").fillna(0.0)
+    frame = pd.concat([logged[["map", "method"]], seconds], axis=1)
+    grouped = frame.groupby(["map", "method"], sort=False)
+    table = grouped.mean().reset_index()
+    table.insert(2, "n_episodes", grouped.size().to_numpy())
+    return _sorted(table) if len(table) else table
 
 
 def paired_comparison(episodes: pd.DataFrame, reference: str = "reactive") -> pd.DataFrame:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -164,6 +164,7 @@ def _episode_row(log: EpisodeLog) -> dict:
     )
     row["n_steps"] = len(log.steps)
     row["waiting_s"] = _waiting_s(log.steps)
+    row.update(_waiting_by_reason_s(log.steps))
     row["complete"] = log.complete
     row["incomplete_reason"] = log.incomplete_reason
     for key in VERSION_KEYS:
@@ -182,6 +183,26 @@ def _waiting_s(steps: list[dict]) -> float:
         return math.nan
     step_s = float(np.median(np.diff([step["t_s"] for step in steps])))
     return step_s * sum(1 for step in steps if step.get("waiting"))
+
+
+WAITING_PREFIX = "waiting_"  # waiting_<reason>_s: the seconds held for one reason
+
+
+def waiting_column(reason: str) -> str:
+    """The episode column of the seconds held at kerbs for ``reason`` ("red signal" ->
+    ``waiting_red_signal_s``)."""
+    slug = "_".join("".join(c if c.isalnum() else " " for c in reason.lower()).split())
+    return f"{WAITING_PREFIX}{slug or 'unnamed'}_s"
+
+
+def _waiting_by_reason_s(steps: list[dict]) -> dict[str, float]:
+    """Seconds held per waiting reason, as :func:`waiting_column` columns (none for logs
+    without the field)."""
+    if len(steps) < 2 or "waiting" not in steps[0]:
+        return {}
+    step_s = float(np.median(np.diff([step["t_s"] for step in steps])))
+    counts = Counter(str(step["waiting"]) for step in steps if step.get("waiting"))
+    return {waiting_column(reason): step_s * n for reason, n in counts.items()}
 
 
 def _is_scalar(value) -> bool:

@@ -167,7 +167,18 @@ def _cell(column: str, value) -> str:
         return "<0.001" if value < 0.001 else f"{float(value):.3f}"
     if column in ("n_episodes", "incomplete_logs") or isinstance(value, (int, np.integer)):
         return str(int(value))
-    return f"{float(value):.{_DECIMALS.get(column, 2)}f}"
+    decimals = 1 if column.startswith("waiting_") else _DECIMALS.get(column, 2)
+    return f"{float(value):.{decimals}f}"
+
+
+def _header(column: str) -> str:
+    if column in _HEADERS:
+        return _HEADERS[column]
+    if column == "waiting_s":
+        return "kerb wait s / ep"
+    if column.startswith("waiting_") and column.endswith("_s"):  # see analysis.load
+        return f"{column[len('waiting_') : -len('_s')].replace('_', ' ')} s / ep"
+    return column
 
 
 def _interval_text(low: float, high: float) -> str:
@@ -190,7 +201,7 @@ def format_table(table: pd.DataFrame) -> str:
         table = table.drop(columns=["success_ci_low_pct", "success_ci_high_pct"])
         table.insert(at, "success_ci_pct", text)
     columns = list(table.columns)
-    header = "| " + " | ".join(_HEADERS.get(c, c) for c in columns) + " |"
+    header = "| " + " | ".join(_header(c) for c in columns) + " |"
     rule = "|" + "|".join("---" if c in _TEXT_COLUMNS else "---:" for c in columns) + "|"
     body = [
         "| " + " | ".join(_cell(c, row[c]) for c in columns) + " |" for _, row in table.iterrows()

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import IO
 
-from rcr_sumo.analysis.compare import outcome_table, paired_comparison
+from rcr_sumo.analysis.compare import kerb_wait_table, outcome_table, paired_comparison
 from rcr_sumo.analysis.load import LogSet, load_logs
 from rcr_sumo.analysis.tables import format_table, table1
 
@@ -31,8 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         metavar="DIR",
-        help="write episodes.csv, steps.csv, relaxations.csv, table1.csv, outcomes.csv and "
-        "paired.csv into DIR",
+        help="write episodes.csv, steps.csv, relaxations.csv, table1.csv, outcomes.csv, "
+        "kerb_waits.csv and paired.csv into DIR",
     )
     parser.add_argument(
         "--plots",
@@ -76,8 +76,8 @@ def analyze(
     out: IO[str] | None = None,
     err: IO[str] | None = None,
 ) -> LogSet:
-    """Load, report problems on ``err``; print Table 1, the outcomes and the paired
-    comparison with ``reference`` on ``out``; write CSVs and plots.
+    """Load, report problems on ``err``; print Table 1, the outcomes, the kerb waits and
+    the paired comparison with ``reference`` on ``out``; write CSVs and plots.
 
     Raises RecordingError (an RcrError) when no log at all is readable.
     """
@@ -98,6 +98,10 @@ def analyze(
     outcomes = outcome_table(logs.episodes)
     print("\nHow the episodes ended (logs per outcome):", file=out)
     out.write(format_table(outcomes))
+    waits = kerb_wait_table(logs.episodes)
+    if len(waits):
+        print("\nSeconds per episode held at kerbs, by the crossing guard's reason:", file=out)
+        out.write(format_table(waits))
     paired = paired_comparison(logs.episodes, reference)
     if len(paired):
         print(
@@ -109,7 +113,7 @@ def analyze(
     else:
         print(f"\nno paired comparison: no map has complete {reference} episodes", file=out)
     if csv_dir is not None:
-        extra = {"outcomes": outcomes, "paired": paired}
+        extra = {"outcomes": outcomes, "kerb_waits": waits, "paired": paired}
         for path in write_csvs(logs, table, csv_dir, extra):
             print(f"wrote {path}", file=out)
     if plots_dir is not None:

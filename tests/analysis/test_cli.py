@@ -44,7 +44,8 @@ def test_analyze_prints_table1_and_writes_csvs_and_pngs(tmp_path, capsys):
     assert "| map | method | logs | goal reached | time limit |" in out
     # pair 0: zero reached the goal, reactive not; pair 1: both did
     assert "| grid | zero | reactive | 2 | 1 | 0 | 1 | 0 | 1.000 |" in out
-    for name in ("episodes", "steps", "relaxations", "table1", "outcomes", "paired"):
+    assert "| map | method | n | kerb wait s / ep | red signal s / ep |" in out
+    for name in ("episodes", "steps", "relaxations", "table1", "outcomes", "kerb_waits", "paired"):
         assert (tmp_path / "csv" / f"{name}.csv").is_file()
     episodes = pd.read_csv(tmp_path / "csv" / "episodes.csv")
     assert sorted(episodes["episode_id"]) == ["e0", "e1", "e2", "e3"]

@@ -19,10 +19,12 @@ from rcr_sumo.analysis.compare import (
     OTHER,
     PAIRED_COLUMNS,
     TIME_LIMIT,
+    kerb_wait_table,
     outcome_of,
     outcome_table,
     paired_comparison,
 )
+from rcr_sumo.analysis.load import waiting_column
 from rcr_sumo.analysis.tables import format_table, table1, wilson_interval
 from rcr_sumo.errors import RecordingError
 
@@ -178,3 +180,33 @@ def test_format_table_shows_the_interval_as_one_column_and_p_values():
     assert "| a | zero | 1 | 0.0 | 0.0-79.3 |" in text
     paired = format_table(paired_comparison(frame))
     assert "| a | zero | reactive | 1 | 0 | 1 | 0 | 0 | 1.000 |" in paired
+
+
+def test_waiting_columns_are_named_from_the_reason():
+    assert waiting_column("red signal") == "waiting_red_signal_s"
+    assert waiting_column("Signal about-to change!") == "waiting_signal_about_to_change_s"
+    assert waiting_column("") == "waiting_unnamed_s"
+
+
+def test_kerb_waits_average_complete_logged_episodes_with_zero_for_reasons_never_met():
+    frame = _episodes(
+        [
+            ("a", "reactive", 0, True, True, ""),
+            ("a", "reactive", 1, True, False, ""),
+            ("a", "reactive", 2, False, pd.NA, ""),  # incomplete: left out
+            ("a", "full", 0, True, True, ""),  # logged before waits were: left out
+        ]
+    )
+    frame["waiting_s"] = [30.0, 10.0, 99.0, math.nan]
+    frame["waiting_red_signal_s"] = [20.0, math.nan, 99.0, math.nan]
+    frame["waiting_vehicle_approaching_s"] = [10.0, 10.0, math.nan, math.nan]
+    table = kerb_wait_table(frame)
+    assert list(table["method"]) == ["reactive"]
+    row = table.iloc[0]
+    assert row["n_episodes"] == 2
+    assert row["waiting_s"] == pytest.approx(20.0)
+    assert row["waiting_red_signal_s"] == pytest.approx(10.0)  # (20 + 0) / 2
+    assert row["waiting_vehicle_approaching_s"] == pytest.approx(10.0)
+    assert "| kerb wait s / ep | red signal s / ep | vehicle approaching s / ep |" in (
+        format_table(table)
+    )

@@ -31,8 +31,10 @@ def test_a_folder_of_logs_becomes_tables(tmp_path):
     assert list(episodes["road_m"]) == [0.0, 1.0, 2.0]
     assert list(episodes["violation_m"]) == [2.0, 3.0, 4.0]  # road + crosswalk + grass
     assert episodes["complete"].all() and (episodes["n_steps"] == 20).all()
-    # one of the 20 steps held at the kerb (logmaker): one step length of waiting
-    assert list(episodes["waiting_s"]) == pytest.approx([0.1] * 3)
+    # three of the 20 steps held at the kerb (logmaker): one for red, two for a vehicle
+    assert list(episodes["waiting_s"]) == pytest.approx([0.3] * 3)
+    assert list(episodes["waiting_red_signal_s"]) == pytest.approx([0.1] * 3)
+    assert list(episodes["waiting_vehicle_approaching_s"]) == pytest.approx([0.2] * 3)
     for column in (
         "map",
         "reason",

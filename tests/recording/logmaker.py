@@ -106,7 +106,9 @@ def write_steps(
             omega_radps=0.05,
             label=Label.SIDEWALK if i % 2 else "road",
             nearest_vehicle_m=None if i % 3 == 0 else 5.0,
-            waiting="red signal" if i == 3 else "",
+            waiting={3: "red signal", 5: "vehicle approaching", 6: "vehicle approaching"}.get(
+                i, ""
+            ),
         )
         recorder.vehicles(
             t_s,
