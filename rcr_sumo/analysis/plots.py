@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rcr_sumo.analysis.tables import table1
+from rcr_sumo.analysis.tables import method_rank, table1
 from rcr_sumo.errors import RcrError
 from rcr_sumo.maps.nets import resolve_net
 from rcr_sumo.maps.rasterise import cached_semantic_map
@@ -156,10 +156,50 @@ def _draw_paths(ax, steps: pd.DataFrame, episodes: pd.DataFrame, colour: dict) -
     return np.vstack(drawn) if drawn else np.zeros((0, 2))
 
 
+def success_within(episodes: pd.DataFrame, budgets_s: np.ndarray) -> np.ndarray:
+    """The fraction of complete ``episodes`` that reached the goal within each time budget
+    (a method that only walks slower shows as a curve that rises later, to the same end)."""
+    done = episodes[episodes["complete"].astype(bool)]
+    if not len(done):
+        return np.full(len(budgets_s), np.nan)
+    reached = done["success"].astype("boolean").fillna(False).astype(bool).to_numpy()
+    times = pd.to_numeric(done["time_s"], errors="coerce").to_numpy(dtype=float)
+    arrival_s = np.sort(times[reached & np.isfinite(times)])
+    return np.searchsorted(arrival_s, budgets_s, side="right") / len(done)
+
+
+def success_over_time(episodes: pd.DataFrame, map_name: str, output: str | Path) -> Path:
+    """Per method of one map: the share of episodes that had reached the goal by each
+    moment, up to the longest episode (the scenario's time limit)."""
+    plt = _pyplot()
+    on_map = episodes[(episodes["map"] == map_name) & episodes["complete"].astype(bool)]
+    methods = sorted(on_map["method"].unique(), key=lambda m: method_rank(str(m)))
+    end_s = float(pd.to_numeric(on_map["time_s"], errors="coerce").max()) if len(on_map) else 1
+    budgets_s = np.linspace(0.0, end_s if end_s > 0 else 1.0, 301)
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    try:
+        for i, method in enumerate(methods):
+            group = on_map[on_map["method"] == method]
+            share = 100.0 * success_within(group, budgets_s)
+            colour = METHOD_COLOURS[i % len(METHOD_COLOURS)]
+            ax.step(budgets_s, share, where="post", color=colour, label=f"{method} ({len(group)})")
+        ax.set_xlim(0, budgets_s[-1])
+        ax.set_ylim(0, 100)
+        ax.set_xlabel("time budget [s]")
+        ax.set_ylabel("episodes at the goal [%]")
+        ax.set_title(f"{map_name}: success within a time budget", fontsize=10)
+        ax.legend(frameon=False, fontsize=8, loc="upper left")
+        fig.tight_layout()
+        return _save(fig, Path(output))
+    finally:
+        plt.close(fig)
+
+
 def write_plots(
     episodes: pd.DataFrame, steps: pd.DataFrame, folder: str | Path, *, over: str = "all"
 ) -> list[Path]:
-    """``fig7-<map>.png`` and ``trajectories-<map>.png`` per map, in ``folder``."""
+    """``fig7-<map>.png``, ``success-time-<map>.png`` and ``trajectories-<map>.png`` per
+    map, in ``folder``."""
     folder = Path(folder)
     table = table1(episodes, over=over)
     written = []
@@ -167,6 +207,7 @@ def write_plots(
     for map_name in sorted(table["map"].unique(), key=str):
         name = _safe_name(str(map_name))
         written.append(figure7(table, map_name, folder / f"fig7-{name}.png"))
+        written.append(success_over_time(episodes, map_name, folder / f"success-time-{name}.png"))
         written.append(
             trajectories(
                 steps,

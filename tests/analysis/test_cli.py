@@ -51,7 +51,7 @@ def test_analyze_prints_table1_and_writes_csvs_and_pngs(tmp_path, capsys):
     assert sorted(episodes["episode_id"]) == ["e0", "e1", "e2", "e3"]
     assert len(pd.read_csv(tmp_path / "csv" / "steps.csv")) == 4 * 20
     assert list(pd.read_csv(tmp_path / "csv" / "table1.csv")["method"]) == ["zero", "reactive"]
-    for name in ("fig7-grid.png", "trajectories-grid.png"):
+    for name in ("fig7-grid.png", "success-time-grid.png", "trajectories-grid.png"):
         png = tmp_path / "png" / name
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
 

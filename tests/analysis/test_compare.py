@@ -210,3 +210,21 @@ def test_kerb_waits_average_complete_logged_episodes_with_zero_for_reasons_never
     assert "| kerb wait s / ep | red signal s / ep | vehicle approaching s / ep |" in (
         format_table(table)
     )
+
+
+def test_success_within_a_budget_counts_arrivals_by_then():
+    from rcr_sumo.analysis.plots import success_within
+
+    frame = _episodes(
+        [
+            ("a", "reactive", 0, True, True, ""),
+            ("a", "reactive", 1, True, True, ""),
+            ("a", "reactive", 2, True, False, ""),  # timed out at 600 s: never counts
+            ("a", "reactive", 3, False, pd.NA, ""),  # incomplete: not an episode
+        ]
+    )
+    frame["time_s"] = [120.0, 300.0, 600.0, 50.0]
+    budgets = np.array([0.0, 119.9, 120.0, 299.0, 300.0, 600.0])
+    share = success_within(frame, budgets)
+    want = [sum(t <= b for t in (120.0, 300.0)) / 3 for b in budgets]
+    assert share == pytest.approx(want)
