@@ -23,6 +23,7 @@ from rcr_sumo.errors import RcrError, ScenarioError
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.nets import NetFiles, resolve_net
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.maps.street_grid import street_grid
 from rcr_sumo.planning.dwa import DwaConfig
 from rcr_sumo.relaxation.commonsense import NumberbatchScores, PaperScores
 from rcr_sumo.relaxation.config import RelaxationConfig
@@ -221,7 +222,7 @@ def _read(root: _Table, data: Mapping[str, Any]) -> Scenario:
     sensor = _read_sensor(root.table("sensor"))
     robot = _read_robot(root.table("robot"), step_length_s)
     task = _read_task(root.table("task"))
-    relaxation = _read_relaxation(root.table("relaxation"), seed)
+    relaxation = _read_relaxation(root.table("relaxation"), seed, net)
     root.finish()
     return Scenario(
         path=path,
@@ -344,8 +345,33 @@ def _read_task(table: _Table) -> str:
     return formula
 
 
-def _read_relaxation(table: _Table, seed: int) -> RelaxationConfig:
+MANHATTAN_AXES = ("map", "streets")
+
+
+def _manhattan_angle_deg(table: _Table, net: NetFiles) -> float:
+    """``manhattan_axes``: "map" (the map's x/y, the paper's), "streets" (the net's street
+    grid, :func:`rcr_sumo.maps.street_grid.street_grid`) or an angle in degrees."""
+    value = table.get("manhattan_axes", (str, float), "map")
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ScenarioError(f"{table._where('manhattan_axes')} must be finite, got {value}")
+        return value
+    if value not in MANHATTAN_AXES:
+        raise ScenarioError(
+            f"{table._where('manhattan_axes')} must be one of {', '.join(MANHATTAN_AXES)} "
+            f"or an angle in degrees, got {value!r}"
+        )
+    if value == "map":
+        return 0.0
+    try:
+        return street_grid(net.net_path).angle_deg
+    except RcrError as error:
+        raise ScenarioError(f"{table._where('manhattan_axes')}: {error}") from None
+
+
+def _read_relaxation(table: _Table, seed: int, net: NetFiles) -> RelaxationConfig:
     method = table.get("method", str, "reactive")
+    manhattan_angle_deg = _manhattan_angle_deg(table, net)
     threshold_m = table.number("threshold_m", 10.0)
     crossover = table.number("grass_over_crosswalk_m")
     weight = table.number("weight", None if crossover is not None else 3.887)
@@ -363,6 +389,7 @@ def _read_relaxation(table: _Table, seed: int) -> RelaxationConfig:
             commonsense=commonsense,
             seed=random_seed,
             max_relaxations=max_relaxations,
+            manhattan_angle_deg=manhattan_angle_deg,
         )
     except ScenarioError:
         raise

@@ -7,6 +7,7 @@ import pytest
 
 from rcr_sumo.errors import ScenarioError
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.maps.street_grid import street_grid
 from rcr_sumo.scenario import SIDEWALKS_ONLY, load_scenario, sample_start_goal
 from tests.conftest import NETS_DIR
 
@@ -78,6 +79,12 @@ def test_a_good_scenario_loads_with_defaults(tmp_path):
         (("[relaxation]", '[task]\nformula = "F goal & G !road)"\n[relaxation]'), r"task\.formula"),
         (("[relaxation]", '[task]\nformula = "G !road"\n[relaxation]'), r"must mention .*'goal'"),
         (("[relaxation]", '[relaxation]\ncommonsense = "nope.txt"'), r"relaxation\.commonsense"),
+        (
+            ("[relaxation]", '[relaxation]\nmanhattan_axes = "diagonal"'),
+            r"relaxation\.manhattan_axes must be one of map, streets or an angle",
+        ),
+        (("[relaxation]", "[relaxation]\nmanhattan_axes = true"), r"manhattan_axes must be str"),
+        (("[relaxation]", "[relaxation]\nmanhattan_axes = inf"), r"manhattan_axes must be fin"),
     ],
 )
 def test_mistakes_name_the_file_and_key(tmp_path, change, message):
@@ -150,3 +157,25 @@ def test_impossible_sampling_is_a_clear_error():
     semantic = _tiny_map()
     with pytest.raises(ScenarioError, match="no two sidewalk points"):
         sample_start_goal(semantic, np.random.default_rng(0), 500.0, 600.0, attempts=20)
+
+
+@pytest.mark.parametrize(
+    ("value", "angle_deg"), [(None, 0.0), ('"map"', 0.0), ("-21.5", -21.5), ("30", 30.0)]
+)
+def test_manhattan_axes_by_name_or_angle(tmp_path, value, angle_deg):
+    text = (
+        GOOD
+        if value is None
+        else GOOD.replace("[relaxation]", f"[relaxation]\nmanhattan_axes = {value}")
+    )
+    scenario = load_scenario(_write(tmp_path, text))
+    assert scenario.relaxation.manhattan_angle_deg == angle_deg
+
+
+def test_manhattan_axes_along_the_streets_of_the_net(tmp_path):
+    downtown = GOOD.replace(str(NETS_DIR / "grid"), str(NETS_DIR / "downtown")).replace(
+        "[relaxation]", '[relaxation]\nmanhattan_axes = "streets"'
+    )
+    scenario = load_scenario(_write(tmp_path, downtown))
+    want = street_grid(scenario.net.net_path).angle_deg
+    assert scenario.relaxation.manhattan_angle_deg == want and -25 < want < -18

@@ -11,6 +11,7 @@ Methods (paper section 5):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from rcr_sumo.errors import InputError
@@ -43,6 +44,13 @@ class RelaxationConfig:
     commonsense: CommonsenseSource = field(default_factory=PaperScores)
     seed: int = 0  # for ``random``
     max_relaxations: int = 50  # a bound, so a policy that relaxes uselessly still ends
+    # The Manhattan distances (the trigger's d_min, Eq. 3's d_constraint) are measured
+    # along axes turned this far from the map's x/y. 0 is the paper's reading (CARLA's towns
+    # are built along x and y); on a town whose street grid is turned, the direction of its
+    # streets keeps the paper's meaning, "distance walking along the blocks": measured along
+    # the map's axes instead, a walk straight down a street turned by 20 degrees counts
+    # 1.28 times its length, so the trigger lets a sidewalk detour grow that much longer.
+    manhattan_angle_deg: float = 0.0
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -63,9 +71,17 @@ class RelaxationConfig:
             )
         if self.max_relaxations < 1:
             raise InputError(f"max_relaxations must be at least 1, got {self.max_relaxations}")
+        if not math.isfinite(self.manhattan_angle_deg):
+            raise InputError(
+                f"manhattan_angle_deg must be a finite number, got {self.manhattan_angle_deg}"
+            )
         if self.uses_scores:
             for label in ("crosswalk", "grass", "road"):
                 self.commonsense.score(label)  # a label with no score fails here, not mid-run
+
+    @property
+    def manhattan_angle_rad(self) -> float:
+        return math.radians(self.manhattan_angle_deg)
 
     @property
     def uses_scores(self) -> bool:

@@ -169,7 +169,7 @@ class RelaxationPolicy:
         if len(self.relaxed) >= self.config.max_relaxations:
             return None
         d_robot = planned_distance_m(context)
-        d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m)
+        d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m, self.config.manhattan_angle_rad)
         if not self.triggered(d_robot, d_min):
             return None
         rows = self._frontier(context, self._candidate_rows(context.transition_system.region_map))
@@ -317,7 +317,13 @@ class RelaxationPolicy:
         if self.config.method == "random":
             return candidates[int(rows[int(self._rng.integers(rows.size))])], []
         d_m, s_d, s_s, rank = score_arrays(
-            centres[rows], s_c[rows], goal_xy_m, self.map_size_m, self._weight, self.config.scoring
+            centres[rows],
+            s_c[rows],
+            goal_xy_m,
+            self.map_size_m,
+            self._weight,
+            self.config.scoring,
+            self.config.manhattan_angle_rad,
         )
         # only the top k are ordered: by (-rank, region name), as sorting them all would
         keep = CANDIDATES_KEPT_IN_LOG + self.trial_candidates + len(self._useless)

@@ -1,7 +1,8 @@
 """Relaxation scores (paper Eqs. 3-5) and the choice of the region to relax.
 
 - distance score ``S_d = 1 - d_constraint / (2 l)`` (Eq. 3), ``d_constraint`` the Manhattan
-  distance from the region's centre to the goal, ``l`` the map size;
+  distance from the region's centre to the goal (along the map's axes, or along the street
+  grid's, see ``RelaxationConfig.manhattan_angle_deg``), ``l`` the map size;
 - commonsense score ``S_c`` (Eq. 4, see :mod:`rcr_sumo.relaxation.commonsense`);
 - combined ``S_s = w * S_d + S_c`` (Eq. 5).
 
@@ -14,6 +15,7 @@ turns the meaning into a weight on any map: ``w = (S_c(crosswalk) - S_c(grass)) 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from enum import Enum
@@ -67,8 +69,16 @@ class ScoredCandidate:
         }
 
 
-def manhattan_m(a_xy_m: tuple[float, float], b_xy_m: tuple[float, float]) -> float:
-    return abs(a_xy_m[0] - b_xy_m[0]) + abs(a_xy_m[1] - b_xy_m[1])
+def manhattan_m(
+    a_xy_m: tuple[float, float], b_xy_m: tuple[float, float], axes_angle_rad: float = 0.0
+) -> float:
+    """The Manhattan distance along axes turned by ``axes_angle_rad`` from the map's x/y
+    (see :attr:`rcr_sumo.relaxation.config.RelaxationConfig.manhattan_angle_deg`)."""
+    dx, dy = a_xy_m[0] - b_xy_m[0], a_xy_m[1] - b_xy_m[1]
+    if axes_angle_rad == 0.0:  # the paper's axes, exactly as before the option existed
+        return abs(dx) + abs(dy)
+    c, s = math.cos(axes_angle_rad), math.sin(axes_angle_rad)
+    return abs(c * dx + s * dy) + abs(c * dy - s * dx)
 
 
 def distance_score(d_constraint_m: float, map_size_m: float) -> float:
@@ -102,11 +112,12 @@ def score_candidates(
     commonsense: CommonsenseSource,
     weight: float,
     scoring: Scoring = Scoring.COMBINED,
+    axes_angle_rad: float = 0.0,
 ) -> list[ScoredCandidate]:
     """Every candidate with its scores, best first (ties broken by region name)."""
     scored = []
     for candidate in candidates:
-        d_m = manhattan_m(candidate.centre_xy_m, goal_xy_m)
+        d_m = manhattan_m(candidate.centre_xy_m, goal_xy_m, axes_angle_rad)
         s_d = distance_score(d_m, map_size_m)
         s_c = commonsense.score(candidate.label)
         s_s = weight * s_d + s_c
@@ -125,6 +136,7 @@ def score_arrays(
     map_size_m: float,
     weight: float,
     scoring: Scoring = Scoring.COMBINED,
+    axes_angle_rad: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Eqs. 3-5 for many candidates at once: (d_constraint, S_d, S_s, rank score) arrays.
 
@@ -132,7 +144,13 @@ def score_arrays(
     """
     if map_size_m <= 0:
         raise InputError(f"map size must be positive, got {map_size_m}")
-    d_m = np.abs(centres_xy_m[:, 0] - goal_xy_m[0]) + np.abs(centres_xy_m[:, 1] - goal_xy_m[1])
+    dx = centres_xy_m[:, 0] - goal_xy_m[0]
+    dy = centres_xy_m[:, 1] - goal_xy_m[1]
+    if axes_angle_rad == 0.0:
+        d_m = np.abs(dx) + np.abs(dy)
+    else:
+        c, s = math.cos(axes_angle_rad), math.sin(axes_angle_rad)
+        d_m = np.abs(c * dx + s * dy) + np.abs(c * dy - s * dx)
     s_d = 1.0 - d_m / (2.0 * map_size_m)
     s_s = weight * s_d + commonsense_scores
     rank = {

@@ -185,3 +185,26 @@ def test_a_commonsense_source_without_a_needed_label_fails_at_load():
 
     with pytest.raises(InputError, match="no commonsense score for label 'road'"):
         RelaxationConfig(commonsense=PaperScores({"crosswalk": 0.59, "grass": 0.44}))
+
+
+def test_the_trigger_and_the_distance_score_measure_along_the_configured_axes():
+    world, policy, result = _run(
+        street(100, CROSSWALK_AHEAD), START, GOAL_ACROSS, manhattan_angle_deg=30.0
+    )
+    assert result.status is NavigationStatus.REACHED
+    first = policy.decisions[0]
+    turned = math.radians(30.0)
+    dx, dy = GOAL_ACROSS[0] - START[0], GOAL_ACROSS[1] - START[1]
+    want = abs(dx * math.cos(turned) + dy * math.sin(turned)) + abs(
+        dy * math.cos(turned) - dx * math.sin(turned)
+    )
+    assert first.d_min_m == pytest.approx(want, abs=0.5)  # the agent has barely moved
+    for scored in first.candidates:
+        centre = scored.candidate.centre_xy_m
+        ex, ey = GOAL_ACROSS[0] - centre[0], GOAL_ACROSS[1] - centre[1]
+        assert scored.d_constraint_m == pytest.approx(
+            abs(ex * math.cos(turned) + ey * math.sin(turned))
+            + abs(ey * math.cos(turned) - ex * math.sin(turned))
+        )
+    with pytest.raises(InputError, match="manhattan_angle_deg must be a finite"):
+        RelaxationConfig(manhattan_angle_deg=math.nan)

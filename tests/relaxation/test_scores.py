@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import gzip
+import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rcr_sumo.errors import InputError
 from rcr_sumo.relaxation.commonsense import (
@@ -20,6 +23,8 @@ from rcr_sumo.relaxation.scores import (
     Candidate,
     Scoring,
     distance_score,
+    manhattan_m,
+    score_arrays,
     score_candidates,
     weight_for_crossover,
 )
@@ -160,3 +165,39 @@ def test_crossover_needs_crosswalk_above_grass():
         weight_for_crossover(30.0, 400.0, 0.4, 0.5)
     with pytest.raises(InputError, match="positive"):
         weight_for_crossover(0.0, 400.0, 0.59, 0.44)
+
+
+@given(
+    st.tuples(st.floats(-500, 500), st.floats(-500, 500)),
+    st.tuples(st.floats(-500, 500), st.floats(-500, 500)),
+    st.floats(-180, 180),
+)
+@settings(max_examples=200, deadline=None)
+def test_manhattan_along_turned_axes_is_the_l1_distance_in_the_turned_frame(a, b, angle_deg):
+    theta = math.radians(angle_deg)
+
+    def turned(p):  # coordinates along axes turned by theta
+        return (
+            p[0] * math.cos(theta) + p[1] * math.sin(theta),
+            -p[0] * math.sin(theta) + p[1] * math.cos(theta),
+        )
+
+    (ua, va), (ub, vb) = turned(a), turned(b)
+    assert manhattan_m(a, b, theta) == pytest.approx(abs(ua - ub) + abs(va - vb), abs=1e-6)
+    # a quarter turn names the same axes
+    assert manhattan_m(a, b, theta) == pytest.approx(
+        manhattan_m(a, b, theta + math.pi / 2), abs=1e-6
+    )
+    centres = np.array([a])
+    d_m = score_arrays(centres, np.array([0.5]), b, 400.0, 3.0, Scoring.COMBINED, theta)[0]
+    assert d_m[0] == manhattan_m(a, b, theta)  # the vector and the scalar form agree exactly
+
+
+def test_manhattan_along_a_street_of_a_turned_grid_is_its_length():
+    theta = math.radians(-21.3)
+    along = (100.0 * math.cos(theta), 100.0 * math.sin(theta))  # 100 m down a street
+    assert manhattan_m((0.0, 0.0), along, theta) == pytest.approx(100.0)
+    assert manhattan_m((0.0, 0.0), along) == pytest.approx(
+        100.0 * (math.cos(theta) + abs(math.sin(theta)))
+    )  # 1.29 times as far along the map's axes
+    assert manhattan_m((1.0, 2.0), (4.0, -2.0)) == 7.0  # default: the map's axes, unchanged
