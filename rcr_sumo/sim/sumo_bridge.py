@@ -15,9 +15,9 @@ tests/sim/test_sumo_bridge.py):
 - each step ``person.moveToXY`` places it with ``keepRoute``
   - 6 (free, mapped onto any lane) while the agent stands on a road lane: vehicles in that
     lane see it and stop;
-  - 0 (mapped onto the nearest pedestrian lane) while it stands on a crossing: the person is
-    then on the crossing lane itself and vehicles stop at the stop line; keepRoute 6 would
-    map it onto a vehicle's internal lane up to 0.5 m away;
+  - 0 (mapped onto a pedestrian lane: the crossing's, named in the call) while it stands on
+    a crossing: the person is then on the crossing lane itself and vehicles stop at the stop
+    line; keepRoute 6 would map it onto a vehicle's internal lane up to 0.5 m away;
   - 3 (free, keep the home route) elsewhere: exact anywhere, seen by no vehicle. That
     includes a junction's interior off its crossings: keepRoute 6 there maps the person onto
     curved internal lanes up to 0.5 m away, so vehicles inside a junction do not see it;
@@ -82,7 +82,7 @@ WAITING_S = 1.0e7  # the home stage's wait: longer than any episode
 # centre: subscribing this much further finds every vehicle whose centre is in range
 # (half the longest vehicle SUMO defines by default, a 16.5 m trailer, plus slack)
 SUBSCRIPTION_MARGIN_M = 10.0
-STREETS_FORMAT_VERSION = 2  # 2: bicycle-only lanes are no longer roads
+STREETS_FORMAT_VERSION = 3  # 2: bicycle-only lanes are no longer roads; 3: crossing lanes
 _WALKING_AREA_SUFFIX = re.compile(r"_w\d+$")  # SUMO's walking area edge ids: ":J_w0"
 _CROSSING_SUFFIX = re.compile(r"_c\d+$")  # and its crossings': ":J_c0"
 # how near a crossing's ends the person is placed from a fresh home route (SumoWorld._place)
@@ -276,6 +276,7 @@ class StreetGeometry:
     crossing_polygons: tuple[Polygon, ...]
     crossing_ids: tuple[str, ...]  # edge ids, parallel to crossing_polygons
     crossing_lines: tuple[LineString, ...]
+    crossing_lane_ids: tuple[str, ...]  # lane ids, parallel to crossing_polygons
 
     @staticmethod
     def from_net(net_path: str | Path) -> StreetGeometry:
@@ -283,7 +284,7 @@ class StreetGeometry:
             net = sumolib.net.readNet(str(net_path), withInternal=True)
         except Exception as error:  # sumolib raises anything from a bad XML
             raise InputError(f"cannot read net {net_path}: {error}") from error
-        roads, crossings, crossing_ids, lines = [], [], [], []
+        roads, crossings, crossing_ids, lines, lane_ids = [], [], [], [], []
         for edge in net.getEdges(withInternal=True):
             function = edge.getFunction()
             for lane in edge.getLanes():
@@ -293,6 +294,7 @@ class StreetGeometry:
                 if function == "crossing":
                     crossings.append(polygon)
                     crossing_ids.append(edge.getID())
+                    lane_ids.append(lane.getID())
                     lines.append(LineString(lane.getShape()))
                 elif function == "" and _carries_motor_traffic(lane.getPermissions()):
                     # internal lanes are left out: there keepRoute 6 placed the person up
@@ -300,7 +302,9 @@ class StreetGeometry:
                     # use: mapped onto a bicycle path, SUMO stopped with "could not find
                     # sidewalk on edge" (village)
                     roads.append(polygon)
-        return StreetGeometry(tuple(roads), tuple(crossings), tuple(crossing_ids), tuple(lines))
+        return StreetGeometry(
+            tuple(roads), tuple(crossings), tuple(crossing_ids), tuple(lines), tuple(lane_ids)
+        )
 
 
     @staticmethod
@@ -335,6 +339,7 @@ class StreetGeometry:
             "crossings": wkb(self.crossing_polygons),
             "crossing_ids": list(self.crossing_ids),
             "crossing_lines": wkb(self.crossing_lines),
+            "crossing_lane_ids": list(self.crossing_lane_ids),
         }
 
     @staticmethod
@@ -347,7 +352,7 @@ class StreetGeometry:
 
         return StreetGeometry(
             shapes("roads"), shapes("crossings"), tuple(data["crossing_ids"]),
-            shapes("crossing_lines"),
+            shapes("crossing_lines"), tuple(data["crossing_lane_ids"]),
         )
 
 
@@ -911,8 +916,8 @@ class SumoWorld(UnicycleAgent):
             ):
                 self._return_home()
             libsumo.person.moveToXY(
-                AGENT_PERSON_ID, "", pose.x_m, pose.y_m, sumo_angle_deg(pose.yaw_rad),
-                keep_route,
+                AGENT_PERSON_ID, self._lane_hint(pose, keep_route), pose.x_m, pose.y_m,
+                sumo_angle_deg(pose.yaw_rad), keep_route,
             )
         except libsumo.TraCIException as error:
             raise SimulationError(
@@ -921,6 +926,21 @@ class SumoWorld(UnicycleAgent):
             ) from error
         self._keep_route = keep_route
         self.keep_route_counts[keep_route] = self.keep_route_counts.get(keep_route, 0) + 1
+
+    def _lane_hint(self, pose: Pose, keep_route: int) -> str:
+        """The crossing's lane for a keepRoute 0 move onto it ("" otherwise: SUMO chooses).
+
+        Without it, SUMO's mapping weighs the person's heading against each lane's: walking
+        a crossing against its lane's direction, the walking area at its end can win up to
+        about 2 m in, with a route (walking area, walking area) of SUMO's making, and
+        libsumo segfaulted in the next step (downtown reactive episode 37). Named, the lane
+        wins wherever the point is on the crossing (SUMO adds a bonus for the named lane),
+        and the person stays on the crossing, where vehicles yield to it.
+        """
+        if keep_route != KEEP_ROUTE_SNAP:
+            return ""
+        index = self._index.crossing_at(pose.x_m, pose.y_m)
+        return "" if index is None else self._index.geometry.crossing_lane_ids[index]
 
     def _on_pedestrian_junction_edge(self) -> bool:
         """Whether SUMO has the person on a walking area (``:<junction>_w<n>``), or on a

@@ -66,31 +66,27 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
 
 
 @pytest.mark.parametrize(
-    "scenario, trace",
+    "scenario, trace, modes",
     [
         # keepRoute 0 off a crossing onto the walking area its own route ended on
-        ("downtown", "downtown-full-1-poses.json.gz"),
+        ("downtown", "downtown-full-1-poses.json.gz", {0, 3, 6}),
         # keepRoute 6 mapped a road point onto a walking area and sat there 67 steps
-        ("town10hd", "town10hd-random-8-poses.json.gz"),
+        ("town10hd", "town10hd-random-8-poses.json.gz", {0, 3, 6}),
         # keepRoute 6 mapped a road point beside a crossing onto the crossing; the next
         # keepRoute 6 move crashed
-        ("downtown", "downtown-random-22-poses.json.gz"),
-        # Not fixed yet: keepRoute 0 along a crossing, from the (walking area, walking
-        # area) route SUMO made for the move before, 1.5 m in from the crossing's end. (From
-        # the home route at every step instead, vehicles did not see the person.)
-        pytest.param(
-            "downtown",
-            "downtown-reactive-37-poses.json.gz",
-            marks=pytest.mark.xfail(strict=True, reason="libsumo segfaults: a known crash"),
-        ),
+        ("downtown", "downtown-random-22-poses.json.gz", {0, 3, 6}),
+        # keepRoute 0 along a crossing against its lane's direction, 1.5 m in from its end,
+        # from the (walking area, walking area) route SUMO made for the move before: SUMO
+        # mapped the point onto the walking area (the crossing's lane is now named)
+        ("downtown", "downtown-reactive-37-poses.json.gz", {0, 3}),
     ],
 )
-def test_a_trace_that_crashed_libsumo_now_replays_to_its_end(scenario, trace, tmp_path):
+def test_a_trace_that_crashed_libsumo_now_replays_to_its_end(scenario, trace, modes, tmp_path):
     result = run_in_worker(
         replay, str(ROOT / "scenarios" / f"{scenario}.toml"), str(DATA / trace), str(tmp_path),
         timeout_s=300,
     )
     assert result.ok, result.failure
     assert result.value["steps"] > 1700
-    assert set(result.value["modes"]) == {0, 3, 6}  # road, crossing and elsewhere all used
+    assert set(result.value["modes"]) == modes  # crossing, elsewhere (and road) all used
     assert math.isfinite(result.value["max_placement_error_m"])
