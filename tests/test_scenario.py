@@ -179,3 +179,12 @@ def test_manhattan_axes_along_the_streets_of_the_net(tmp_path):
     scenario = load_scenario(_write(tmp_path, downtown))
     want = street_grid(scenario.net.net_path).angle_deg
     assert scenario.relaxation.manhattan_angle_deg == want and -25 < want < -18
+
+
+@pytest.mark.parametrize(
+    "path", sorted((NETS_DIR.parent / "scenarios").glob("*.toml")), ids=lambda p: p.name
+)
+def test_every_shipped_scenario_loads(path):
+    scenario = load_scenario(path)
+    assert scenario.net.net_path.is_file()
+    assert scenario.output_dir.is_relative_to(NETS_DIR.parent)  # results stay in the checkout
