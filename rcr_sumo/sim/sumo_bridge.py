@@ -82,7 +82,7 @@ WAITING_S = 1.0e7  # the home stage's wait: longer than any episode
 # centre: subscribing this much further finds every vehicle whose centre is in range
 # (half the longest vehicle SUMO defines by default, a 16.5 m trailer, plus slack)
 SUBSCRIPTION_MARGIN_M = 10.0
-STREETS_FORMAT_VERSION = 3  # 2: bicycle-only lanes are no longer roads; 3: crossing lanes
+STREETS_FORMAT_VERSION = 4  # 2: bicycle-only lanes are no longer roads; 3, 4: lane ids
 _WALKING_AREA_SUFFIX = re.compile(r"_w\d+$")  # SUMO's walking area edge ids: ":J_w0"
 _CROSSING_SUFFIX = re.compile(r"_c\d+$")  # and its crossings': ":J_c0"
 # how near a crossing's ends the person is placed from a fresh home route (SumoWorld._place)
@@ -277,6 +277,7 @@ class StreetGeometry:
     crossing_ids: tuple[str, ...]  # edge ids, parallel to crossing_polygons
     crossing_lines: tuple[LineString, ...]
     crossing_lane_ids: tuple[str, ...]  # lane ids, parallel to crossing_polygons
+    road_lane_ids: tuple[str, ...]  # lane ids, parallel to road_polygons
 
     @staticmethod
     def from_net(net_path: str | Path) -> StreetGeometry:
@@ -284,7 +285,7 @@ class StreetGeometry:
             net = sumolib.net.readNet(str(net_path), withInternal=True)
         except Exception as error:  # sumolib raises anything from a bad XML
             raise InputError(f"cannot read net {net_path}: {error}") from error
-        roads, crossings, crossing_ids, lines, lane_ids = [], [], [], [], []
+        roads, crossings, crossing_ids, lines, lane_ids, road_ids = [], [], [], [], [], []
         for edge in net.getEdges(withInternal=True):
             function = edge.getFunction()
             for lane in edge.getLanes():
@@ -302,8 +303,14 @@ class StreetGeometry:
                     # use: mapped onto a bicycle path, SUMO stopped with "could not find
                     # sidewalk on edge" (village)
                     roads.append(polygon)
+                    road_ids.append(lane.getID())
         return StreetGeometry(
-            tuple(roads), tuple(crossings), tuple(crossing_ids), tuple(lines), tuple(lane_ids)
+            tuple(roads),
+            tuple(crossings),
+            tuple(crossing_ids),
+            tuple(lines),
+            tuple(lane_ids),
+            tuple(road_ids),
         )
 
 
@@ -340,6 +347,7 @@ class StreetGeometry:
             "crossing_ids": list(self.crossing_ids),
             "crossing_lines": wkb(self.crossing_lines),
             "crossing_lane_ids": list(self.crossing_lane_ids),
+            "road_lane_ids": list(self.road_lane_ids),
         }
 
     @staticmethod
@@ -353,6 +361,7 @@ class StreetGeometry:
         return StreetGeometry(
             shapes("roads"), shapes("crossings"), tuple(data["crossing_ids"]),
             shapes("crossing_lines"), tuple(data["crossing_lane_ids"]),
+            tuple(data["road_lane_ids"]),
         )
 
 
@@ -390,6 +399,7 @@ class _StreetIndex:
         self.geometry = geometry
         self._roads = unary_union(list(geometry.road_polygons)) if geometry.road_polygons else None
         self._crossings = STRtree(list(geometry.crossing_polygons))
+        self._road_tree = STRtree(list(geometry.road_polygons))
         self._crossing_union = (
             unary_union(list(geometry.crossing_polygons)) if geometry.crossing_polygons else None
         )
@@ -428,6 +438,17 @@ class _StreetIndex:
 
     def on_road(self, x_m: float, y_m: float) -> bool:
         return self._roads is not None and bool(contains_xy(self._roads, x_m, y_m))
+
+    def road_lane_at(self, x_m: float, y_m: float) -> str:
+        """The road lane the point is deepest inside ("" off the roads): where two lanes'
+        polygons overlap (at an edge's end), the one whose middle it is nearer."""
+        point = Point(x_m, y_m)
+        hits = sorted(int(i) for i in self._road_tree.query(point, predicate="intersects"))
+        if not hits:
+            return ""
+        polygons = self.geometry.road_polygons
+        depth = [polygons[i].exterior.distance(point) for i in hits]
+        return self.geometry.road_lane_ids[hits[int(np.argmax(depth))]]
 
     def crossing_ahead(self, pose: Pose, lookahead_m: float) -> tuple[int, float] | None:
         """The crossing under the agent (distance 0) or the nearest one its heading meets."""
@@ -928,15 +949,20 @@ class SumoWorld(UnicycleAgent):
         self.keep_route_counts[keep_route] = self.keep_route_counts.get(keep_route, 0) + 1
 
     def _lane_hint(self, pose: Pose, keep_route: int) -> str:
-        """The crossing's lane for a keepRoute 0 move onto it ("" otherwise: SUMO chooses).
+        """The lane for SUMO to put the person on ("": SUMO chooses): the crossing's for a
+        keepRoute 0 move onto it, the road lane under the person for keepRoute 6.
 
-        Without it, SUMO's mapping weighs the person's heading against each lane's: walking
-        a crossing against its lane's direction, the walking area at its end can win up to
-        about 2 m in, with a route (walking area, walking area) of SUMO's making, and
-        libsumo segfaulted in the next step (downtown reactive episode 37). Named, the lane
-        wins wherever the point is on the crossing (SUMO adds a bonus for the named lane),
-        and the person stays on the crossing, where vehicles yield to it.
+        Unnamed, SUMO maps a point by distance and by the person's heading against each
+        lane's; a named lane gets a bonus and wins wherever the point is on it. Both known
+        crashes of that choice are gone: walking a crossing against its lane's direction,
+        the walking area at its end won up to about 2 m in, with a route (walking area,
+        walking area) of SUMO's making, and libsumo segfaulted in the next step (downtown
+        reactive episode 37); and keepRoute 6 on a road put the person on a bicycle path
+        beside it, and SUMO stopped: "could not find sidewalk on edge" (downtown full
+        episode 71). On a crossing the person now stays on it, where vehicles yield to it.
         """
+        if keep_route == KEEP_ROUTE_FREE_ANY_LANE:
+            return self._index.road_lane_at(pose.x_m, pose.y_m)
         if keep_route != KEEP_ROUTE_SNAP:
             return ""
         index = self._index.crossing_at(pose.x_m, pose.y_m)

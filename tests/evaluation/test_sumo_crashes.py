@@ -79,6 +79,9 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
         # from the (walking area, walking area) route SUMO made for the move before: SUMO
         # mapped the point onto the walking area (the crossing's lane is now named)
         ("downtown", "downtown-reactive-37-poses.json.gz", {0, 3}),
+        # keepRoute 6 on a road put the person on the bicycle path beside it: SUMO stopped,
+        # "could not find sidewalk on edge" (the road lane under the agent is now named)
+        ("downtown", "downtown-full-71-poses.json.gz", {0, 3, 6}),
     ],
 )
 def test_a_trace_that_crashed_libsumo_now_replays_to_its_end(scenario, trace, modes, tmp_path):
