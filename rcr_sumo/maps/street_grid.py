@@ -1,10 +1,11 @@
 """The direction of a town's street grid, from its SUMO net.
 
 Streets of a grid town run in two perpendicular directions; an angle taken modulo 90
-degrees names both. Each road lane segment (lanes that carry motor traffic) votes with its
-length for its direction; the mean is taken on the circle of 4 x angle, where directions
-90 degrees apart coincide. ``strength`` is that mean's length: 1 when every street runs
-along the grid, near 0 for a town with no dominant directions.
+degrees names both. Each segment of a road (an edge with a lane for motor traffic, by the
+rasteriser's MOTOR_CLASSES) votes with its length for its direction; the mean is taken on
+the circle of 4 x angle, where directions 90 degrees apart coincide. ``strength`` is that
+mean's length: 1 when every street runs along the grid, near 0 for a town with no
+dominant directions.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 import sumolib
 
 from rcr_sumo.errors import InputError
+from rcr_sumo.maps.rasterise import MOTOR_CLASSES
 
 
 @dataclass(frozen=True)
@@ -34,7 +36,7 @@ def street_grid(net_path: str | Path) -> StreetGrid:
         raise InputError(f"cannot read net {net_path}: {error}") from error
     segments = []
     for edge in net.getEdges():
-        if not any(_carries_motor_traffic(lane.getPermissions()) for lane in edge.getLanes()):
+        if not any(set(lane.getPermissions()) & MOTOR_CLASSES for lane in edge.getLanes()):
             continue
         shape = np.asarray(edge.getShape(), float)
         if len(shape) >= 2:
@@ -57,7 +59,3 @@ def grid_of_segments(segments_xy_m: np.ndarray) -> StreetGrid:
     if angle_deg <= -45.0:
         angle_deg += 90.0
     return StreetGrid(angle_deg, math.hypot(c, s) / total, total)
-
-
-def _carries_motor_traffic(permissions) -> bool:
-    return any(v in permissions for v in ("passenger", "bus", "truck", "delivery"))
