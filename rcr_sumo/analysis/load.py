@@ -163,8 +163,7 @@ def _episode_row(log: EpisodeLog) -> dict:
         sum(row[f"{label}_m"] for label in VIOLATION_LABELS) if result else math.nan
     )
     row["n_steps"] = len(log.steps)
-    row["waiting_s"] = _waiting_s(log.steps)
-    row.update(_waiting_by_reason_s(log.steps))
+    row.update(_waiting_columns(log.steps))
     row["complete"] = log.complete
     row["incomplete_reason"] = log.incomplete_reason
     for key in VERSION_KEYS:
@@ -174,15 +173,6 @@ def _episode_row(log: EpisodeLog) -> dict:
         if key not in row and key not in ("distance_m", "t_s") and _is_scalar(value):
             row[key] = value
     return row
-
-
-def _waiting_s(steps: list[dict]) -> float:
-    """Simulated seconds the agent held at a kerb (steps with a ``waiting`` reason); NaN for
-    logs older than that field, or too short to tell the step length."""
-    if len(steps) < 2 or "waiting" not in steps[0]:
-        return math.nan
-    step_s = float(np.median(np.diff([step["t_s"] for step in steps])))
-    return step_s * sum(1 for step in steps if step.get("waiting"))
 
 
 WAITING_PREFIX = "waiting_"  # waiting_<reason>_s: the seconds held for one reason
@@ -195,14 +185,17 @@ def waiting_column(reason: str) -> str:
     return f"{WAITING_PREFIX}{slug or 'unnamed'}_s"
 
 
-def _waiting_by_reason_s(steps: list[dict]) -> dict[str, float]:
-    """Seconds held per waiting reason, as :func:`waiting_column` columns (none for logs
-    without the field)."""
+def _waiting_columns(steps: list[dict]) -> dict[str, float]:
+    """Simulated seconds the agent held at a kerb (steps with a ``waiting`` reason), in all
+    (``waiting_s``) and per reason (:func:`waiting_column`). ``waiting_s`` is NaN and there
+    are no reasons for logs older than that field, or too short to tell the step length."""
     if len(steps) < 2 or "waiting" not in steps[0]:
-        return {}
+        return {"waiting_s": math.nan}
     step_s = float(np.median(np.diff([step["t_s"] for step in steps])))
     counts = Counter(str(step["waiting"]) for step in steps if step.get("waiting"))
-    return {waiting_column(reason): step_s * n for reason, n in counts.items()}
+    columns = {"waiting_s": step_s * sum(counts.values())}
+    columns.update({waiting_column(reason): step_s * n for reason, n in counts.items()})
+    return columns
 
 
 def _is_scalar(value) -> bool:
