@@ -82,7 +82,8 @@ WAITING_S = 1.0e7  # the home stage's wait: longer than any episode
 # centre: subscribing this much further finds every vehicle whose centre is in range
 # (half the longest vehicle SUMO defines by default, a 16.5 m trailer, plus slack)
 SUBSCRIPTION_MARGIN_M = 10.0
-STREETS_FORMAT_VERSION = 4  # 2: bicycle-only lanes are no longer roads; 3, 4: lane ids
+# 2: bicycle-only lanes are no longer roads; 3, 4: lane ids; 5, 6: junctions' internal lanes
+STREETS_FORMAT_VERSION = 6
 _WALKING_AREA_SUFFIX = re.compile(r"_w\d+$")  # SUMO's walking area edge ids: ":J_w0"
 _CROSSING_SUFFIX = re.compile(r"_c\d+$")  # and its crossings': ":J_c0"
 # how near a crossing's ends the person is placed from a fresh home route (SumoWorld._place)
@@ -286,22 +287,29 @@ class StreetGeometry:
         except Exception as error:  # sumolib raises anything from a bad XML
             raise InputError(f"cannot read net {net_path}: {error}") from error
         roads, crossings, crossing_ids, lines, lane_ids, road_ids = [], [], [], [], [], []
+        walkable_internal = _internal_lanes_between_walkable_edges(net)
         for edge in net.getEdges(withInternal=True):
             function = edge.getFunction()
             for lane in edge.getLanes():
                 polygon = _lane_polygon(lane)
                 if polygon is None:
                     continue
+                if function == "internal" and lane.getID() not in walkable_internal:
+                    continue
                 if function == "crossing":
                     crossings.append(polygon)
                     crossing_ids.append(edge.getID())
                     lane_ids.append(lane.getID())
                     lines.append(LineString(lane.getShape()))
-                elif function == "" and _carries_motor_traffic(lane.getPermissions()):
-                    # internal lanes are left out: there keepRoute 6 placed the person up
-                    # to 0.5 m off on curved lanes; so are lanes only bicycles (or trams)
-                    # use: mapped onto a bicycle path, SUMO stopped with "could not find
-                    # sidewalk on edge" (village)
+                elif function in ("", "internal") and _carries_motor_traffic(
+                    lane.getPermissions()
+                ):
+                    # A junction's internal lanes are roads too: left out, the person was
+                    # kept on its home route there and cars turning or going straight drove
+                    # through it (town10hd: half the collisions). Lanes only bicycles (or
+                    # trams) use are not: mapped onto a bicycle path, SUMO stopped with
+                    # "could not find sidewalk on edge" (village), as it did on an internal
+                    # lane into a road with no sidewalk (downtown full episode 13).
                     roads.append(polygon)
                     road_ids.append(lane.getID())
         return StreetGeometry(
@@ -378,6 +386,49 @@ MOTOR_CLASSES = frozenset(
 def _carries_motor_traffic(permissions) -> bool:
     permissions = set(permissions)
     return "pedestrian" not in permissions and bool(permissions & MOTOR_CLASSES)
+
+
+def _internal_lanes_between_walkable_edges(net) -> set[str]:
+    """Ids of the internal lanes whose junction joins only edges a person can walk on: SUMO
+    routes a person put on an internal lane on to the edges it joins, and stops the
+    simulation where one has no lane for pedestrians."""
+    def walkable(edge) -> bool:
+        return any("pedestrian" in lane.getPermissions() for lane in edge.getLanes())
+
+    lanes = set()
+    for edge in net.getEdges(withInternal=True):
+        if edge.getFunction() != "internal":
+            continue
+        for lane in edge.getLanes():
+            before, after = _normal_edges_around(lane)
+            if before and after and all(walkable(e) for e in before | after):
+                lanes.add(lane.getID())
+    return lanes
+
+
+def _normal_edges_around(lane) -> tuple[set, set]:
+    """The normal edges an internal lane comes from and leads to, through the further
+    internal lanes of its junction (a turn split at an internal junction has two)."""
+    before, after, seen = set(), set(), set()
+    lanes_back = list(lane.getIncoming())
+    while lanes_back:
+        previous = lanes_back.pop()
+        if previous.getID() not in seen:
+            seen.add(previous.getID())
+            if previous.getEdge().getFunction() == "internal":
+                lanes_back.extend(previous.getIncoming())
+            else:
+                before.add(previous.getEdge())
+    edges_on = list(lane.getEdge().getOutgoing())
+    while edges_on:
+        following = edges_on.pop()
+        if following.getID() not in seen:
+            seen.add(following.getID())
+            if following.getFunction() == "internal":
+                edges_on.extend(following.getOutgoing())
+            else:
+                after.add(following)
+    return before, after
 
 
 def _lane_polygon(lane) -> Polygon | None:

@@ -77,8 +77,9 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
         ("downtown", "downtown-random-22-poses.json.gz", {0, 3, 6}),
         # keepRoute 0 along a crossing against its lane's direction, 1.5 m in from its end,
         # from the (walking area, walking area) route SUMO made for the move before: SUMO
-        # mapped the point onto the walking area (the crossing's lane is now named)
-        ("downtown", "downtown-reactive-37-poses.json.gz", {0, 3}),
+        # mapped the point onto the walking area (the crossing's lane is now named); it
+        # also crosses a junction's interior, a road lane since the internal lanes are roads
+        ("downtown", "downtown-reactive-37-poses.json.gz", {0, 3, 6}),
         # keepRoute 6 on a road put the person on the bicycle path beside it: SUMO stopped,
         # "could not find sidewalk on edge" (the road lane under the agent is now named)
         ("downtown", "downtown-full-71-poses.json.gz", {0, 3, 6}),

@@ -165,8 +165,29 @@ def test_street_geometry_cache_round_trips(tmp_path):
                          (cached.crossing_polygons, fresh.crossing_polygons)):
         assert len(mine) == len(theirs) and all(
             a.equals_exact(b, 0.0) for a, b in zip(mine, theirs, strict=True))
-    # grid: 48 edges, one road lane each; sidewalks and internal lanes are not roads
-    assert len(fresh.road_polygons) == 48
+    # grid: 48 edges, one road lane each, and the junctions' internal road lanes (every
+    # edge has a sidewalk: all of them); sidewalks and walking areas are not roads
+    normal = [lane for lane in fresh.road_lane_ids if not lane.startswith(":")]
+    assert len(normal) == 48 and all(lane.endswith("_1") for lane in normal)
+    internal = set(fresh.road_lane_ids) - set(normal)
+    net = sumolib.net.readNet(str(GRID_NET), withInternal=True)
+    assert internal == {
+        lane.getID()
+        for edge in net.getEdges(withInternal=True)
+        if edge.getFunction() == "internal"
+        for lane in edge.getLanes()
+        if "passenger" in lane.getPermissions()
+    }
+    assert len(internal) == 240 and not internal & set(fresh.crossing_lane_ids)
+
+
+def test_an_internal_lane_into_a_road_without_sidewalk_is_no_road():
+    # SUMO stopped ("could not find sidewalk on edge '60'", downtown full episode 13) when
+    # the person was put on an internal lane leading into edge 60, which has no lane for
+    # pedestrians; the straight lane beside it leads to one that has
+    geometry = StreetGeometry.from_net(NETS_DIR / "downtown" / "downtown.net.xml.gz")
+    assert ":9876_1_0" not in geometry.road_lane_ids
+    assert ":9876_3_0" in geometry.road_lane_ids
 
 
 def test_placement_is_exact_on_grass_sidewalks_roads_and_crossings(grid_traffic, cache_dir):
@@ -558,3 +579,13 @@ def test_the_village_cycle_path_is_no_road(cache_dir):
     x_m, y_m = LineString(lane.getShape()).interpolate(0.5, normalized=True).coords[0]
     index = _StreetIndex(StreetGeometry.from_net(net_path))
     assert not index.on_road(x_m, y_m)
+
+
+def test_a_car_stops_for_the_agent_inside_a_junction(cache_dir, tmp_path):
+    # the junction's interior is the car's internal lane: left off the roads, the person was
+    # kept on its home route there and cars drove through it (town10hd: half the collisions)
+    traffic = _write_single_car(tmp_path)
+    min_speed, front_y, gap, lane = _watch_car(traffic, Pose(101.6, 100.0, 0.0), cache_dir)
+    assert lane.startswith(":B1_") and lane != ":B1_c2_0"
+    assert min_speed < 0.1 and front_y < 100.0 - 0.3
+    assert gap > 0.5
