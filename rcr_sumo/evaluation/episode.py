@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -27,7 +27,7 @@ from rcr_sumo.ltl import parse
 from rcr_sumo.maps.nets import NetFiles
 from rcr_sumo.maps.rasterise import cached_semantic_map, source_digest
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
-from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
+from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig, StepReport
 from rcr_sumo.planning.global_path import CostMapConfig
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
 from rcr_sumo.regions.growing import split_instances
@@ -53,6 +53,11 @@ class EpisodeRequest:
     method: str | None = None  # default: the scenario's relaxation method
     record: bool = True
     picture: bool = True
+    # (speed [m/s], yaw rate [rad/s]) per step: drive the agent with these instead of the
+    # navigator, which is not built (the benchmark's floor: SUMO, moving the person, the
+    # safety check and the log, with no sensing or planning). Same scenario and commands:
+    # the same trajectory and the same traffic as the episode they came from.
+    replay_commands: tuple[tuple[float, float], ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -189,9 +194,13 @@ def run_episode(
         with SumoWorld(
             scenario.net.net_path, traffic, semantic, start, sumo, cache_dir=output_dir / "sumo"
         ) as world:
-            navigator = Navigator(
-                world, policy.initial_task(), goal_xy, config, policy, ground_instances=instances
-            )
+            if request.replay_commands is None:
+                navigator = Navigator(
+                    world, policy.initial_task(), goal_xy, config, policy,
+                    ground_instances=instances,
+                )
+            else:
+                navigator = CommandReplay(world, policy.initial_task(), request.replay_commands)
             loop = _EpisodeLoop(world, navigator, policy, semantic, recorder, goal_xy)
             outcome = loop.run(scenario.time_limit_s, progress)
         outcome = replace(
@@ -231,6 +240,34 @@ def _scenario_metadata(scenario: Scenario) -> dict:
         "rcr_sumo_version": __version__,
         "content": dict(scenario.raw),
     }
+
+
+class CommandReplay:
+    """Stands in for the navigator: applies recorded commands, one per step, and nothing else.
+
+    After the last command it asks for zero speed and yaw rate.
+    """
+
+    task_plan = None
+    global_path = None
+    region_map = None
+
+    def __init__(self, world, task, commands: Sequence[tuple[float, float]]):
+        self.world, self.task = world, task
+        self._commands = [(float(v), float(w)) for v, w in commands]
+        self._next = 0
+
+    def step(self) -> StepReport:
+        index = self._next
+        self._next += 1
+        speed_mps, yaw_rate_radps = (
+            self._commands[index] if index < len(self._commands) else (0.0, 0.0)
+        )
+        self.world.apply_command(speed_mps, yaw_rate_radps)
+        self.world.step()
+        return StepReport(
+            self.world.time_s, NavigationStatus.RUNNING, speed_mps, yaw_rate_radps, False, None
+        )
 
 
 class _EpisodeLoop:

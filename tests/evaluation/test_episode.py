@@ -90,6 +90,26 @@ def test_same_scenario_and_seed_give_the_same_trajectory(tmp_path):
     assert np.array_equal(xy[0], xy[1])
 
 
+def test_replaying_the_recorded_commands_gives_the_same_walk_and_the_same_traffic(tmp_path):
+    # the benchmark's floor (tools/bench_episode.py --floor) is this replay: it must be the
+    # episode's own motion, with the vehicles reacting to the agent as they did
+    path = _scenario(tmp_path, "replay", ACROSS, limit=60)
+    episode = run_episode(EpisodeRequest(path, output_dir=str(tmp_path / "e"), picture=False))
+    steps = read_episode_log(episode.log_path).steps
+    commands = tuple((s["v_mps"], s["omega_radps"]) for s in steps)
+    assert any(v > 0.5 for v, _ in commands)
+    replay = run_episode(
+        EpisodeRequest(
+            path, output_dir=str(tmp_path / "r"), picture=False, replay_commands=commands
+        )
+    )
+    again = read_episode_log(replay.log_path).steps
+    assert len(again) == len(steps) == episode.steps
+    for field in ("x_m", "y_m", "yaw_rad", "nearest_vehicle_m"):
+        assert [s[field] for s in again] == [s[field] for s in steps], field
+    assert replay.relaxations == 0 and replay.path_length_m == episode.path_length_m
+
+
 def _is_episode_worker(pid: str, parent_pid: int) -> bool:
     """A spawned multiprocessing child of ours (not its resource tracker)."""
     try:
