@@ -983,13 +983,17 @@ class SumoWorld(UnicycleAgent):
             near_end = keep_route == KEEP_ROUTE_SNAP and self._index.near_crossing_end(
                 pose.x_m, pose.y_m
             )
+            lane = self._lane_hint(pose, keep_route)
             if self._keep_route != KEEP_ROUTE_FREE_HOME and (
-                keep_route != self._keep_route or near_end or self._on_pedestrian_junction_edge()
+                keep_route != self._keep_route
+                or near_end
+                or self._on_pedestrian_junction_edge()
+                or self._changes_road_edge(keep_route, lane)
             ):
                 self._return_home()
             libsumo.person.moveToXY(
-                AGENT_PERSON_ID, self._lane_hint(pose, keep_route), pose.x_m, pose.y_m,
-                sumo_angle_deg(pose.yaw_rad), keep_route,
+                AGENT_PERSON_ID, lane, pose.x_m, pose.y_m, sumo_angle_deg(pose.yaw_rad),
+                keep_route,
             )
         except libsumo.TraCIException as error:
             raise SimulationError(
@@ -998,6 +1002,19 @@ class SumoWorld(UnicycleAgent):
             ) from error
         self._keep_route = keep_route
         self.keep_route_counts[keep_route] = self.keep_route_counts.get(keep_route, 0) + 1
+
+    def _changes_road_edge(self, keep_route: int, lane: str) -> bool:
+        """Whether a keepRoute 6 move goes onto another edge than the one SUMO has the person
+        on (a junction's internal lane and the road beyond it are two).
+
+        Walked on from a junction's internal lane with the route SUMO had extended, the
+        person was on the next road lane for SUMO, but the cars on that lane drove into it
+        without braking (downtown full episode 3: from 19 m behind, at 12 m/s). From the
+        home route, they stop behind it.
+        """
+        if keep_route != KEEP_ROUTE_FREE_ANY_LANE or self._keep_route != keep_route:
+            return False
+        return lane.rsplit("_", 1)[0] != libsumo.person.getRoadID(AGENT_PERSON_ID)
 
     def _lane_hint(self, pose: Pose, keep_route: int) -> str:
         """The lane for SUMO to put the person on ("": SUMO chooses): the crossing's for a

@@ -56,12 +56,15 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
         cache_dir=Path(out_dir) / "sumo",
     )
     with world:
+        collision_steps = 0
         for _ in range(len(poses) - 1):
             world.step()
+            collision_steps += world.safety_report().collision
         return {
             "steps": len(poses) - 1,
             "modes": dict(world.keep_route_counts),
             "max_placement_error_m": world.max_placement_error_m,
+            "collision_steps": collision_steps,
         }
 
 
@@ -94,3 +97,18 @@ def test_a_trace_that_crashed_libsumo_now_replays_to_its_end(scenario, trace, mo
     assert result.value["steps"] > 1700
     assert set(result.value["modes"]) == modes  # crossing, elsewhere (and road) all used
     assert math.isfinite(result.value["max_placement_error_m"])
+
+
+def test_a_car_brakes_for_the_agent_that_walked_out_of_a_junction_into_its_lane(tmp_path):
+    # Downtown full episode 3 (at 918b113): the agent walked 94#1 -> junction 90 -> 94#2 down
+    # the middle of the lane, and car 51, coming the same way 19 m behind at 12 m/s, drove
+    # into it at 66.6 s without braking: SUMO had the person on 94#2_1 with the route it had
+    # extended through the junction. Put on 94#2_1 from the home route, the car stops.
+    result = run_in_worker(
+        replay, str(ROOT / "scenarios" / "downtown.toml"),
+        str(DATA / "downtown-full-3-poses.json.gz"), str(tmp_path), timeout_s=300,
+    )
+    assert result.ok, result.failure
+    assert result.value["steps"] == 666
+    assert result.value["collision_steps"] == 0
+
