@@ -86,6 +86,7 @@ class EpisodeOutcome:
     wall_s: float = 0.0  # the whole episode, setup included
     loop_wall_s: float = 0.0  # the stepping loop only: navigator + SUMO + bookkeeping
     loop_cpu_s: float = 0.0
+    sumo_step_wall_s: float = 0.0  # of the loop's wall, inside SUMO's own simulation step
     log_path: str | None = None
     picture_path: str | None = None
     crashed: bool = False  # the worker died (SUMO crash, killed, time-out)
@@ -320,6 +321,7 @@ class _EpisodeLoop:
         return {
             "loop_wall_s": loop_wall_s,
             "loop_cpu_s": loop_cpu_s,
+            "sumo_step_wall_s": world.step_timings_s["sumo_step"],
             "success": success,
             "reason": reason,
             "time_s": world.time_s,

@@ -108,6 +108,9 @@ def test_replaying_the_recorded_commands_gives_the_same_walk_and_the_same_traffi
     for field in ("x_m", "y_m", "yaw_rad", "nearest_vehicle_m"):
         assert [s[field] for s in again] == [s[field] for s in steps], field
     assert replay.relaxations == 0 and replay.path_length_m == episode.path_length_m
+    # the benchmark splits each loop's wall into SUMO's own step and the rest
+    for run in (episode, replay):
+        assert 0 < run.sumo_step_wall_s < run.loop_wall_s
 
 
 def _is_episode_worker(pid: str, parent_pid: int) -> bool:
