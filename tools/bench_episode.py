@@ -191,7 +191,7 @@ def _episode_cells(args, scenario_path: str, episode: int, folder: Path) -> list
         f"{outcome.sumo_step_wall_s:.2f}",
         f"{alone.wall_s:.2f}",
         f"{outcome.loop_wall_s / alone.wall_s:.2f}",
-        f"{min(o.loop_cpu_s for o in (r.value for r in episodes)) / alone.cpu_s:.2f}",
+        f"{min(r.value.loop_cpu_s for r in episodes) / min(a.cpu_s for a in alones):.2f}",
         f"{agent_ms:.2f}",
         f"{max(ran.peak_rss_mib for ran in episodes):.0f}",
     ]

@@ -56,7 +56,9 @@ class EpisodeRequest:
     # (speed [m/s], yaw rate [rad/s]) per step: drive the agent with these instead of the
     # navigator, which is not built (the benchmark's floor: SUMO, moving the person, the
     # safety check and the log, with no sensing or planning). Same scenario and commands:
-    # the same trajectory and the same traffic as the episode they came from.
+    # the same trajectory and the same traffic as the episode they came from. The replay
+    # checks no goal: it stands still after the last command until the scenario's time
+    # limit (give it a limit of the episode's own time to stop where the episode did).
     replay_commands: tuple[tuple[float, float], ...] | None = None
 
 

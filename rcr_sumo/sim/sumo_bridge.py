@@ -82,8 +82,9 @@ WAITING_S = 1.0e7  # the home stage's wait: longer than any episode
 # centre: subscribing this much further finds every vehicle whose centre is in range
 # (half the longest vehicle SUMO defines by default, a 16.5 m trailer, plus slack)
 SUBSCRIPTION_MARGIN_M = 10.0
-# 2: bicycle-only lanes are no longer roads; 3, 4: lane ids; 5, 6: junctions' internal lanes
-STREETS_FORMAT_VERSION = 6
+# 2: bicycle-only lanes are no longer roads; 3, 4: lane ids; 5, 6: junctions' internal lanes;
+# 7: lane and edge ids kept apart when following a junction's lanes
+STREETS_FORMAT_VERSION = 7
 _WALKING_AREA_SUFFIX = re.compile(r"_w\d+$")  # SUMO's walking area edge ids: ":J_w0"
 _CROSSING_SUFFIX = re.compile(r"_c\d+$")  # and its crossings': ":J_c0"
 # how near a crossing's ends the person is placed from a fresh home route (SumoWorld._place)
@@ -389,9 +390,10 @@ def _carries_motor_traffic(permissions) -> bool:
 
 
 def _internal_lanes_between_walkable_edges(net) -> set[str]:
-    """Ids of the internal lanes whose junction joins only edges a person can walk on: SUMO
-    routes a person put on an internal lane on to the edges it joins, and stops the
-    simulation where one has no lane for pedestrians."""
+    """Ids of the internal lanes that come from and lead to only edges a person can walk on
+    (through the junction's further internal lanes of the same turn; other turns of the
+    junction do not count): SUMO routes a person put on an internal lane on to the edges
+    it joins, and stops the simulation where one has no lane for pedestrians."""
     def walkable(edge) -> bool:
         return any("pedestrian" in lane.getPermissions() for lane in edge.getLanes())
 
@@ -409,21 +411,21 @@ def _internal_lanes_between_walkable_edges(net) -> set[str]:
 def _normal_edges_around(lane) -> tuple[set, set]:
     """The normal edges an internal lane comes from and leads to, through the further
     internal lanes of its junction (a turn split at an internal junction has two)."""
-    before, after, seen = set(), set(), set()
-    lanes_back = list(lane.getIncoming())
+    before, after = set(), set()
+    lanes_back, lanes_seen = list(lane.getIncoming()), set()
     while lanes_back:
         previous = lanes_back.pop()
-        if previous.getID() not in seen:
-            seen.add(previous.getID())
+        if previous.getID() not in lanes_seen:
+            lanes_seen.add(previous.getID())
             if previous.getEdge().getFunction() == "internal":
                 lanes_back.extend(previous.getIncoming())
             else:
                 before.add(previous.getEdge())
-    edges_on = list(lane.getEdge().getOutgoing())
+    edges_on, edges_seen = list(lane.getEdge().getOutgoing()), set()
     while edges_on:
         following = edges_on.pop()
-        if following.getID() not in seen:
-            seen.add(following.getID())
+        if following.getID() not in edges_seen:
+            edges_seen.add(following.getID())
             if following.getFunction() == "internal":
                 edges_on.extend(following.getOutgoing())
             else:
@@ -972,8 +974,11 @@ class SumoWorld(UnicycleAgent):
     def _place(self, pose: Pose) -> None:
         keep_route = self._keep_route_for(pose)
         try:
-            # From the home route: any change of mode away from keepRoute 6 or 0, and every
-            # keepRoute 0 move within CROSSING_END_ZONE_M of a crossing's ends. Without,
+            # From the home route: any change of mode away from keepRoute 6 or 0, every
+            # keepRoute 0 move within CROSSING_END_ZONE_M of a crossing's ends, every move
+            # while SUMO has the person on a walking area (or, under keepRoute 6, on a
+            # crossing), and a keepRoute 6 move onto another road edge than SUMO's (from the
+            # old edge's route, cars on the new road did not brake for it). Without,
             # libsumo segfaulted in its next step on downtown: switching 6 <-> 0 directly (a
             # walk along a crosswalk into the road, as full relaxation does), and a keepRoute
             # 0 move from the route the previous one made (walking area, crossing, walking

@@ -586,6 +586,7 @@ def test_a_car_stops_for_the_agent_inside_a_junction(cache_dir, tmp_path):
     # kept on its home route there and cars drove through it (town10hd: half the collisions)
     traffic = _write_single_car(tmp_path)
     min_speed, front_y, gap, lane = _watch_car(traffic, Pose(101.6, 100.0, 0.0), cache_dir)
-    assert lane.startswith(":B1_") and lane != ":B1_c2_0"
+    # one of B1's internal lanes of motor traffic (not its crossing or a walking area)
+    assert lane.startswith(":B1_") and lane in StreetGeometry.from_net(GRID_NET).road_lane_ids
     assert min_speed < 0.1 and front_y < 100.0 - 0.3
     assert gap > 0.5
