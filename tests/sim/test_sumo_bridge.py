@@ -581,6 +581,31 @@ def test_the_village_cycle_path_is_no_road(cache_dir):
     assert not index.on_road(x_m, y_m)
 
 
+def test_an_edge_named_like_a_lane_does_not_hide_a_junction_s_road(tmp_path):
+    # The walk through a junction's lanes once kept lane ids (walking back) and edge ids
+    # (walking on) in one set: edge "a_1" after lane "a_1" of edge "a" was skipped, and the
+    # left turn between two streets with sidewalks was no road.
+    (tmp_path / "n.nod.xml").write_text(
+        '<nodes><node id="n0" x="0" y="0"/><node id="n1" x="50" y="0"/>'
+        '<node id="n2" x="50" y="50"/></nodes>'
+    )
+    lanes = '<lane index="0" allow="pedestrian" width="2"/><lane index="1" allow="passenger"/>'
+    (tmp_path / "n.edg.xml").write_text(
+        f'<edges><edge id="a" from="n0" to="n1" numLanes="2">{lanes}</edge>'
+        f'<edge id="a_1" from="n1" to="n2" numLanes="2">{lanes}</edge></edges>'
+    )
+    net_path = tmp_path / "n.net.xml"
+    run_program(
+        ["netconvert", "-n", tmp_path / "n.nod.xml", "-e", tmp_path / "n.edg.xml",
+         "-o", net_path, "--no-turnarounds", "--walkingareas"],
+        what="building a junction between two streets",
+    )
+    net = sumolib.net.readNet(str(net_path), withInternal=True)
+    (turn,) = net.getEdge(":n1_0").getLanes()
+    assert [lane.getID() for lane in turn.getIncoming()] == ["a_1"]  # a lane named as an edge
+    assert turn.getID() in StreetGeometry.from_net(net_path).road_lane_ids
+
+
 def test_a_car_stops_for_the_agent_inside_a_junction(cache_dir, tmp_path):
     # the junction's interior is the car's internal lane: left off the roads, the person was
     # kept on its home route there and cars drove through it (town10hd: half the collisions)
