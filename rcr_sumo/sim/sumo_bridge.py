@@ -87,6 +87,11 @@ SUBSCRIPTION_MARGIN_M = 10.0
 STREETS_FORMAT_VERSION = 7
 _WALKING_AREA_SUFFIX = re.compile(r"_w\d+$")  # SUMO's walking area edge ids: ":J_w0"
 _CROSSING_SUFFIX = re.compile(r"_c\d+$")  # and its crossings': ":J_c0"
+# SUMO's laneChangeMode with every reason to change lanes switched off
+NO_LANE_CHANGES = 0
+# a held vehicle has passed the agent once its rear is this far beyond the agent's disc
+# (SUMO changes lanes in one step: the whole body moves over at once)
+PASSED_AGENT_M = 2.0
 # how near a crossing's ends the person is placed from a fresh home route (SumoWorld._place)
 CROSSING_END_ZONE_M = 1.5
 
@@ -130,6 +135,9 @@ class SumoConfig:
     collision_action: str = "warn"  # SUMO's own reports are unreliable: see safety.py
     # SUMO must place the person within this distance of the commanded position
     placement_tolerance_m: float = 0.05
+    # while the agent is on a road lane, vehicles on the other lanes of its edge within this
+    # range that have not passed it change no lanes (SumoWorld._hold_lane_changes); 0: off
+    lane_change_hold_m: float = 50.0
     extra_args: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -144,6 +152,11 @@ class SumoConfig:
                 raise SimulationError(f"SumoConfig.{name} must be positive, got {value}")
         if not (math.isfinite(self.signal_lookahead_m) and self.signal_lookahead_m >= 0):
             raise SimulationError(f"signal_lookahead_m must be >= 0, got {self.signal_lookahead_m}")
+        if not (0 <= self.lane_change_hold_m <= self.subscription_range_m):
+            raise SimulationError(
+                f"lane_change_hold_m must be within 0 and subscription_range_m "
+                f"({self.subscription_range_m}), got {self.lane_change_hold_m}"
+            )
         if not (math.isfinite(self.warmup_s) and self.warmup_s >= 0):
             raise SimulationError(f"warmup_s must be >= 0, got {self.warmup_s}")
         if self.pedestrian_model not in ("striping", "nonInteracting", "jupedsim"):
@@ -243,12 +256,14 @@ def _with_home_edge(text: str, x0: float, y0: float, path: Path) -> str:
         f'incLanes="{inc}" intLanes="" shape="{x:.2f},{y0 + 1.5:.2f} {x:.2f},{y0 - 1.5:.2f}"/>\n'
         for end, x, inc in (("a", x0, ""), ("b", x1, f"{HOME_EDGE_ID}_0"))
     )
-    # edges come before traffic lights and junctions; junctions before connections
-    first_after_edges = re.search(r"^\s*<(tlLogic|junction)\b", text, re.M)
+    # edges come before traffic lights and junctions; junctions before connections. A tag
+    # name must end in white space: netconvert's header comment lists its options, and
+    # "<connection-files value=...>" there once took the junctions into the comment.
+    first_after_edges = re.search(r"^\s*<(tlLogic|junction)\s", text, re.M)
     if first_after_edges is None:
         raise InputError(f"{path} has no junctions: not a SUMO net")
     text = text[: first_after_edges.start()] + "\n" + edge + text[first_after_edges.start() + 1 :]
-    after_junctions = re.search(r"^\s*<(connection|prohibition|roundabout)\b|^</net>", text, re.M)
+    after_junctions = re.search(r"^\s*<(connection|prohibition|roundabout)\s|^</net>", text, re.M)
     if after_junctions is None:
         raise InputError(f"{path} is truncated (no </net>)")
     cut = after_junctions.start()
@@ -431,6 +446,10 @@ def _normal_edges_around(lane) -> tuple[set, set]:
             else:
                 after.add(following)
     return before, after
+
+
+def _edge_of_lane(lane_id: str) -> str:
+    return lane_id.rsplit("_", 1)[0]  # SUMO's lane ids are "<edge id>_<index>"
 
 
 def _lane_polygon(lane) -> Polygon | None:
@@ -687,6 +706,8 @@ class SumoWorld(UnicycleAgent):
         self._obstacles_at_s = math.nan
         self._trails = _VehicleTrails()
         self._keep_route = KEEP_ROUTE_FREE_HOME
+        self._road_lane = ""  # the road lane the last move named ("" off the roads)
+        self._held_lane_change_modes: dict[str, int] = {}  # vehicle -> its own mode
         self._signal_links: dict[str, list[tuple[str, int]]] = {}
         self._programs: dict[tuple[str, str], tuple[tuple[float, str], ...]] = {}
         self._pedestrian_links: dict[str, set[int]] = {}  # light -> its crossings' links
@@ -803,6 +824,7 @@ class SumoWorld(UnicycleAgent):
         pose = self._commanded_pose(self.config.step_length_s)
         placing = time.perf_counter()
         self._place(pose)
+        self._hold_lane_changes(pose)
         stepping = time.perf_counter()
         self._simulation_step()
         stepped = time.perf_counter()
@@ -1006,7 +1028,53 @@ class SumoWorld(UnicycleAgent):
                 f"keepRoute {keep_route}: {error}"
             ) from error
         self._keep_route = keep_route
+        self._road_lane = lane if keep_route == KEEP_ROUTE_FREE_ANY_LANE else ""
         self.keep_route_counts[keep_route] = self.keep_route_counts.get(keep_route, 0) + 1
+
+    def _hold_lane_changes(self, pose: Pose) -> None:
+        """Keep the vehicles beside and behind the agent on its road edge in their lanes.
+
+        SUMO's lane changing does not look at persons (eclipse-sumo/sumo#3242, #7026): on
+        village (full, episode 2) a car overtook in the next lane and changed back into the
+        agent's lane 4.6 m behind it at 17 m/s. A driver who sees a person in the lane does
+        not do that. So while the agent is on a road lane, the vehicles on the other lanes
+        of its edge within ``lane_change_hold_m`` that have not yet passed it change no
+        lanes (SUMO's laneChangeMode 0); each gets its own mode back once it has passed,
+        is out of range, or the agent has left the road.
+        """
+        held = self._held_lane_change_modes
+        on_road = self._road_lane and self.config.lane_change_hold_m > 0
+        hold = self._vehicles_to_hold(pose) if on_road else set()
+        for vehicle_id in sorted(set(held) - hold):
+            mode = held.pop(vehicle_id)
+            try:
+                libsumo.vehicle.setLaneChangeMode(vehicle_id, mode)
+            except libsumo.TraCIException:
+                pass  # it has left the simulation
+        for vehicle_id in sorted(hold - set(held)):
+            held[vehicle_id] = libsumo.vehicle.getLaneChangeMode(vehicle_id)
+            libsumo.vehicle.setLaneChangeMode(vehicle_id, NO_LANE_CHANGES)
+
+    def _vehicles_to_hold(self, pose: Pose) -> set[str]:
+        """The vehicles on the other lanes of the agent's edge, in range, not yet past it."""
+        range_m = self.config.lane_change_hold_m
+        edge = _edge_of_lane(self._road_lane)
+        hold = set()
+        for vehicle in self._subscribed_obstacles():
+            if math.hypot(vehicle.x_m - pose.x_m, vehicle.y_m - pose.y_m) > range_m:
+                continue
+            lane = libsumo.vehicle.getLaneID(vehicle.obstacle_id)
+            if lane == self._road_lane or _edge_of_lane(lane) != edge:
+                continue
+            # how far the agent is ahead of the vehicle's rear, along the vehicle
+            ahead_of_rear_m = (
+                (pose.x_m - vehicle.x_m) * math.cos(vehicle.heading_rad)
+                + (pose.y_m - vehicle.y_m) * math.sin(vehicle.heading_rad)
+                + vehicle.length_m / 2
+            )
+            if ahead_of_rear_m > -(self.config.agent_radius_m + PASSED_AGENT_M):
+                hold.add(vehicle.obstacle_id)
+        return hold
 
     def _changes_road_edge(self, keep_route: int, lane: str) -> bool:
         """Whether a keepRoute 6 move goes onto another edge than the one SUMO has the person

@@ -12,6 +12,7 @@ import gzip
 import math
 from pathlib import Path
 
+import libsumo
 import numpy as np
 import pytest
 import sumolib
@@ -154,6 +155,89 @@ def test_home_net_changes_nothing_but_the_home_edge(cache_dir):
     assert [line for line in derived_lines if HOME_EDGE_ID not in line and line.strip()
             and line.strip() != "</edge>"] == [
         line for line in source_lines if line.strip() and line.strip() != "</edge>"]
+
+
+@pytest.fixture(scope="module")
+def merge_net(tmp_path_factory) -> Path:
+    """200 m of road with two car lanes (e1_1, e1_2) beside a sidewalk, then one car lane:
+    a car on e1_2 must change into e1_1 before the end. Built with a connection file, so
+    netconvert's header comment names one ("<connection-files value=...>")."""
+    folder = tmp_path_factory.mktemp("merge-net")
+    (folder / "m.nod.xml").write_text(
+        '<nodes><node id="n0" x="0" y="0"/><node id="n1" x="200" y="0"/>'
+        '<node id="n2" x="300" y="0"/></nodes>'
+    )
+    sidewalk = '<lane index="0" allow="pedestrian" width="2"/>'
+    car = '<lane index="{}" allow="passenger"/>'
+    (folder / "m.edg.xml").write_text(
+        f'<edges><edge id="e1" from="n0" to="n1" numLanes="3" speed="13.9">{sidewalk}'
+        f'{car.format(1)}{car.format(2)}</edge>'
+        f'<edge id="e2" from="n1" to="n2" numLanes="2" speed="13.9">{sidewalk}{car.format(1)}'
+        "</edge></edges>"
+    )
+    (folder / "m.con.xml").write_text(
+        '<connections><connection from="e1" to="e2" fromLane="0" toLane="0"/>'
+        '<connection from="e1" to="e2" fromLane="1" toLane="1"/></connections>'
+    )
+    net = folder / "m.net.xml"
+    run_program(
+        ["netconvert", "-n", folder / "m.nod.xml", "-e", folder / "m.edg.xml",
+         "-x", folder / "m.con.xml", "-o", net, "--no-turnarounds", "--walkingareas"],
+        what="building a road that loses a lane",
+    )
+    return net
+
+
+def test_a_net_built_with_a_connection_file_gets_its_home_edge(merge_net, cache_dir):
+    # the home edge's junctions once went into netconvert's header comment, before its
+    # "<connection-files" line: SUMO then refused the net ("Unknown from-node")
+    assert "<connection-files" in merge_net.read_text()
+    derived = sumolib.net.readNet(str(home_net(merge_net, cache_dir).path))
+    home = derived.getEdge(HOME_EDGE_ID)
+    assert home.getFromNode().getID() == f"{HOME_EDGE_ID}_a"
+    assert home.getToNode().getID() == f"{HOME_EDGE_ID}_b"
+
+
+def _merging_car_beside_the_agent(merge_net, cache_dir, tmp_path, hold_m: float):
+    """(min clearance, the lanes car0 used while its rear was less than 2 m past the agent)
+    with the agent standing in e1_1 at x = 185 m and car0 starting in e1_2 at x = 150 m."""
+    routes = tmp_path / "merge.rou.xml"
+    routes.write_text(
+        '<routes><vType id="car" vClass="passenger"/><route id="r" edges="e1 e2"/>'
+        '<vehicle id="car0" type="car" route="r" depart="1" departLane="2" departPos="150" '
+        'departSpeed="max"/></routes>'
+    )
+    agent = Pose(185.0, -4.8, 0.0)  # the middle of e1_1
+    clearance_m, lanes_beside = math.inf, set()
+    config = SumoConfig(lane_change_hold_m=hold_m)
+    traffic = TrafficFiles(route_paths=(routes,))
+    with SumoWorld(merge_net, traffic, _blank_map(), agent, config, cache_dir=cache_dir) as world:
+        for _ in range(150):
+            world.apply_command(0.0, 0.0)
+            world.step()
+            assert world.sumo_agent_lane() == "e1_1"
+            clearance_m = min(clearance_m, world.safety_report().min_clearance_m)
+            for vehicle_id in libsumo.vehicle.getIDList():
+                lane = libsumo.vehicle.getLaneID(vehicle_id)
+                # e1 runs along x from 0: a lane position is an x
+                rear_x_m = libsumo.vehicle.getLanePosition(vehicle_id) - libsumo.vehicle.getLength(
+                    vehicle_id
+                )
+                if lane.startswith("e1_") and rear_x_m < agent.x_m + 2.0:
+                    lanes_beside.add(lane)
+        assert libsumo.vehicle.getIDCount() == 0  # the car went on to e2 and out
+    return clearance_m, lanes_beside
+
+
+def test_a_car_in_the_next_lane_does_not_change_into_the_agent(merge_net, cache_dir, tmp_path):
+    # SUMO's lane changing ignores persons (village, full episode 2: a car changed into the
+    # agent's lane 4.6 m behind it at 17 m/s); held in its lane until it has passed, the car
+    # merges in front of the agent instead of into it
+    clearance_m, lanes_beside = _merging_car_beside_the_agent(merge_net, cache_dir, tmp_path, 50)
+    assert lanes_beside == {"e1_2"} and clearance_m > 1.0
+    # and without the hold, SUMO changes lanes with the car's rear beside the agent
+    _clearance_m, lanes_beside = _merging_car_beside_the_agent(merge_net, cache_dir, tmp_path, 0)
+    assert "e1_1" in lanes_beside
 
 
 def test_street_geometry_cache_round_trips(tmp_path):
