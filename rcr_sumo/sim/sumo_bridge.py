@@ -138,6 +138,8 @@ class SumoConfig:
     # while the agent is on a road lane, vehicles on the other lanes of its edge within this
     # range that have not passed it change no lanes (SumoWorld._hold_lane_changes); 0: off
     lane_change_hold_m: float = 50.0
+    # SUMO sees the person this much wider on each side than its disc (see _add_agent)
+    agent_lateral_margin_m: float = 0.3
     extra_args: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -152,6 +154,10 @@ class SumoConfig:
                 raise SimulationError(f"SumoConfig.{name} must be positive, got {value}")
         if not (math.isfinite(self.signal_lookahead_m) and self.signal_lookahead_m >= 0):
             raise SimulationError(f"signal_lookahead_m must be >= 0, got {self.signal_lookahead_m}")
+        if not (math.isfinite(self.agent_lateral_margin_m) and self.agent_lateral_margin_m >= 0):
+            raise SimulationError(
+                f"agent_lateral_margin_m must be >= 0, got {self.agent_lateral_margin_m}"
+            )
         if not (0 <= self.lane_change_hold_m <= self.subscription_range_m):
             raise SimulationError(
                 f"lane_change_hold_m must be within 0 and subscription_range_m "
@@ -775,7 +781,11 @@ class SumoWorld(UnicycleAgent):
         libsumo.vehicletype.copy("DEFAULT_PEDTYPE", AGENT_TYPE_ID)
         diameter_m = 2 * self.config.agent_radius_m
         libsumo.vehicletype.setLength(AGENT_TYPE_ID, diameter_m)
-        libsumo.vehicletype.setWidth(AGENT_TYPE_ID, diameter_m)
+        # A car passes a person whose width does not overlap its own, to the centimetre: on
+        # village (full, episodes 18 and 19) cars drove into an agent standing 1.1 m off its
+        # lane's centre, the disc 0.1 m into the car's path. A driver keeps a margin.
+        margin_m = self.config.agent_lateral_margin_m
+        libsumo.vehicletype.setWidth(AGENT_TYPE_ID, diameter_m + 2 * margin_m)
         libsumo.vehicletype.setMinGap(AGENT_TYPE_ID, 0.0)
         libsumo.person.add(AGENT_PERSON_ID, net.edge_id, 0.0, typeID=AGENT_TYPE_ID)
         libsumo.person.appendWaitingStage(AGENT_PERSON_ID, WAITING_S)

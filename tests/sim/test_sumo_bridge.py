@@ -339,10 +339,11 @@ def _write_single_car(folder: Path) -> TrafficFiles:
     return TrafficFiles(route_paths=(routes,))
 
 
-def _watch_car(traffic, agent: Pose, cache_dir, steps: int = 450):
-    """(min speed, max front y, min clearance) of car0 while the agent stands at ``agent``."""
+def _watch_car(traffic, agent: Pose, cache_dir, steps: int = 450, **config):
+    """(min speed, max front y, min clearance, SUMO's lane of the agent) of car0 while the
+    agent stands at ``agent``; ``config``: SumoConfig fields."""
     min_speed, max_front_y, min_gap = math.inf, -math.inf, math.inf
-    with _world(traffic, agent, cache_dir) as world:
+    with _world(traffic, agent, cache_dir, **config) as world:
         for _ in range(steps):
             world.apply_command(0.0, 0.0)
             world.step()
@@ -373,6 +374,18 @@ def test_a_car_stops_for_the_agent_on_its_lane(cache_dir, tmp_path):
     assert lane == "B0B1_1"
     assert min_speed < 0.1 and front_y < 50.0 - 0.3
     assert gap > 0.5
+
+
+def test_a_car_stops_for_the_agent_near_its_lane_s_edge(cache_dir, tmp_path):
+    # 1.2 m off the lane's centre the agent's disc (0.3 m) touches a car's side (0.9 m):
+    # SUMO, which passes a person whose width does not overlap the car's, sees it only with
+    # the lateral margin (village full episodes 18 and 19 were such hits)
+    traffic = _write_single_car(tmp_path)
+    agent = Pose(101.6 + 1.2, 50.0, 0.0)
+    min_speed, front_y, gap, lane = _watch_car(traffic, agent, cache_dir)
+    assert lane == "B0B1_1" and min_speed < 0.1 and front_y < 50.0 - 0.3 and gap > 0.5
+    _speed, front_y, gap, _lane = _watch_car(traffic, agent, cache_dir, agent_lateral_margin_m=0)
+    assert front_y > 100.0 and gap < 0.05  # drove on, brushing the agent's disc
 
 
 def test_a_car_ignores_the_agent_on_the_sidewalk(cache_dir, tmp_path):
