@@ -1053,7 +1053,7 @@ class SumoWorld(UnicycleAgent):
         is out of range, or the agent has left the road.
         """
         held = self._held_lane_change_modes
-        on_road = self._road_lane and self.config.lane_change_hold_m > 0
+        on_road = bool(self._road_lane) and self.config.lane_change_hold_m > 0
         hold = self._vehicles_to_hold(pose) if on_road else set()
         for vehicle_id in sorted(set(held) - hold):
             mode = held.pop(vehicle_id)
