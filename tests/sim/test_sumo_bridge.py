@@ -157,35 +157,38 @@ def test_home_net_changes_nothing_but_the_home_edge(cache_dir):
         line for line in source_lines if line.strip() and line.strip() != "</edge>"]
 
 
+def _plain_net(folder: Path, nodes: str, edges: str, connections: str = "") -> Path:
+    """A net netconvert builds from plain XML (``<node>``, ``<edge>``, ``<connection>``
+    elements), with walking areas and no U-turns."""
+    args = ["netconvert", "--no-turnarounds", "--walkingareas"]
+    for option, tag, body in (("-n", "nodes", nodes), ("-e", "edges", edges),
+                              ("-x", "connections", connections)):
+        if body:
+            path = folder / f"plain.{tag}.xml"
+            path.write_text(f"<{tag}>{body}</{tag}>")
+            args += [option, path]
+    net = folder / "plain.net.xml"
+    run_program([*args, "-o", net], what="building a test net")
+    return net
+
+
 @pytest.fixture(scope="module")
 def merge_net(tmp_path_factory) -> Path:
     """200 m of road with two car lanes (e1_1, e1_2) beside a sidewalk, then one car lane:
     a car on e1_2 must change into e1_1 before the end. Built with a connection file, so
     netconvert's header comment names one ("<connection-files value=...>")."""
-    folder = tmp_path_factory.mktemp("merge-net")
-    (folder / "m.nod.xml").write_text(
-        '<nodes><node id="n0" x="0" y="0"/><node id="n1" x="200" y="0"/>'
-        '<node id="n2" x="300" y="0"/></nodes>'
-    )
     sidewalk = '<lane index="0" allow="pedestrian" width="2"/>'
     car = '<lane index="{}" allow="passenger"/>'
-    (folder / "m.edg.xml").write_text(
-        f'<edges><edge id="e1" from="n0" to="n1" numLanes="3" speed="13.9">{sidewalk}'
-        f'{car.format(1)}{car.format(2)}</edge>'
+    return _plain_net(
+        tmp_path_factory.mktemp("merge-net"),
+        '<node id="n0" x="0" y="0"/><node id="n1" x="200" y="0"/><node id="n2" x="300" y="0"/>',
+        f'<edge id="e1" from="n0" to="n1" numLanes="3" speed="13.9">{sidewalk}'
+        f"{car.format(1)}{car.format(2)}</edge>"
         f'<edge id="e2" from="n1" to="n2" numLanes="2" speed="13.9">{sidewalk}{car.format(1)}'
-        "</edge></edges>"
+        "</edge>",
+        '<connection from="e1" to="e2" fromLane="0" toLane="0"/>'
+        '<connection from="e1" to="e2" fromLane="1" toLane="1"/>',
     )
-    (folder / "m.con.xml").write_text(
-        '<connections><connection from="e1" to="e2" fromLane="0" toLane="0"/>'
-        '<connection from="e1" to="e2" fromLane="1" toLane="1"/></connections>'
-    )
-    net = folder / "m.net.xml"
-    run_program(
-        ["netconvert", "-n", folder / "m.nod.xml", "-e", folder / "m.edg.xml",
-         "-x", folder / "m.con.xml", "-o", net, "--no-turnarounds", "--walkingareas"],
-        what="building a road that loses a lane",
-    )
-    return net
 
 
 def test_a_net_built_with_a_connection_file_gets_its_home_edge(merge_net, cache_dir):
@@ -682,20 +685,12 @@ def test_an_edge_named_like_a_lane_does_not_hide_a_junction_s_road(tmp_path):
     # The walk through a junction's lanes once kept lane ids (walking back) and edge ids
     # (walking on) in one set: edge "a_1" after lane "a_1" of edge "a" was skipped, and the
     # left turn between two streets with sidewalks was no road.
-    (tmp_path / "n.nod.xml").write_text(
-        '<nodes><node id="n0" x="0" y="0"/><node id="n1" x="50" y="0"/>'
-        '<node id="n2" x="50" y="50"/></nodes>'
-    )
     lanes = '<lane index="0" allow="pedestrian" width="2"/><lane index="1" allow="passenger"/>'
-    (tmp_path / "n.edg.xml").write_text(
-        f'<edges><edge id="a" from="n0" to="n1" numLanes="2">{lanes}</edge>'
-        f'<edge id="a_1" from="n1" to="n2" numLanes="2">{lanes}</edge></edges>'
-    )
-    net_path = tmp_path / "n.net.xml"
-    run_program(
-        ["netconvert", "-n", tmp_path / "n.nod.xml", "-e", tmp_path / "n.edg.xml",
-         "-o", net_path, "--no-turnarounds", "--walkingareas"],
-        what="building a junction between two streets",
+    net_path = _plain_net(
+        tmp_path,
+        '<node id="n0" x="0" y="0"/><node id="n1" x="50" y="0"/><node id="n2" x="50" y="50"/>',
+        f'<edge id="a" from="n0" to="n1" numLanes="2">{lanes}</edge>'
+        f'<edge id="a_1" from="n1" to="n2" numLanes="2">{lanes}</edge>',
     )
     net = sumolib.net.readNet(str(net_path), withInternal=True)
     (turn,) = net.getEdge(":n1_0").getLanes()
