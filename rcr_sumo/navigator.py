@@ -44,6 +44,8 @@ from rcr_sumo.planning.crossing import (
     CrossingConfig,
     CrossingDecision,
     PathSamples,
+    committed,
+    crossing_horizon_s,
     decide_crossing,
     find_stretch,
     hold_distance_m,
@@ -617,7 +619,10 @@ class Navigator:
         vehicles = [o for o in seen if o.length_m > 0 and o.width_m > 0]
         signal = self._signal_for(stretch)
         stopping_m = stopping_distance_m(state.speed_mps, dwa)
-        self.crossing = decision = decide_crossing(stretch, stopping_m, vehicles, signal, cfg)
+        routes = self._vehicle_routes(stretch, stopping_m, vehicles)
+        self.crossing = decision = decide_crossing(
+            stretch, stopping_m, vehicles, signal, cfg, routes
+        )
         if not decision.wait:
             return path_xy, False
         kerb_m = hold_distance_m(samples, agent_s, stretch, self.sensor.agent_map.label_at, cfg)
@@ -626,6 +631,15 @@ class Navigator:
         if kerb_m <= reach_m + cfg.sample_step_m:
             return path_xy, True
         return samples.between(agent_s, agent_s + kerb_m), False
+
+    def _vehicle_routes(self, stretch, stopping_m: float, vehicles) -> dict:
+        """Where the vehicles are going, from worlds that can tell, while the guard decides
+        (not once the agent is committed to the stretch)."""
+        routes_of = getattr(self.world, "vehicle_routes", None)
+        if routes_of is None or not vehicles or committed(stretch, stopping_m):
+            return {}
+        horizon_s = crossing_horizon_s(stretch, self.config.crossing)
+        return routes_of([o.obstacle_id for o in vehicles], horizon_s)
 
     def _signal_for(self, stretch):
         """The light of the crossing the path enters (worlds that can tell), else the one

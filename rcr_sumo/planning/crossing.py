@@ -10,8 +10,11 @@ stretch of road and crosswalk cells its path enters within ``lookahead_m``:
   rest plus its clearance, against the crossing time at ``walk_speed_mps`` plus
   ``signal_margin_s``): wait for the next green, and go at its start (within
   ``fresh_green_window_s``) even if that green too is short;
-- a vehicle whose constant-velocity prediction comes within ``clearance_m`` of the agent's
-  line across within the crossing time plus ``min_gap_s``: wait.
+- a vehicle that can come within ``clearance_m`` of the agent's line across within the
+  crossing time plus ``min_gap_s``: wait. A vehicle whose route the world tells
+  (:mod:`rcr_sumo.planning.vehicle_prediction`) is predicted along it, at the fastest its
+  speed, acceleration, top speed and red light allow; any other along a straight line at
+  its velocity now.
 
 Once on a road or crosswalk cell (or too close to its edge to stop before it) the agent
 keeps going whatever the light does: stopping in the middle of a road is the worst choice
@@ -24,7 +27,7 @@ and the light, so it is tested without a navigator.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,7 +35,8 @@ import numpy as np
 from rcr_sumo.errors import PlanningError
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.planning.dwa import DwaConfig, closest_on_polyline, distance_to_polyline
-from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal
+from rcr_sumo.planning.vehicle_prediction import can_stop_before, earliest_close_s, first_close_m
+from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, VehicleRoute
 
 TRAFFIC_LABELS = (Label.ROAD, Label.CROSSWALK)
 
@@ -84,6 +88,21 @@ class CrossingConfig:
     moving_vehicle_margin_m: float = 8.0
     vehicle_range_m: float = 50.0  # vehicles this close are considered (<= SUMO's subscription)
     sample_step_m: float = 0.25  # the path is read at this spacing (half a 0.5 m cell)
+    # a vehicle's route is its lanes' centre line: its body, cutting a turn or off centre in
+    # its lane, comes this much closer to the line than the centre line says
+    route_margin_m: float = 0.5
+    # a vehicle's body this close to the agent's line is in its way (the agent's radius and
+    # a little): a car waiting at its red stop line beside the crosswalk is not
+    contact_margin_m: float = 0.5
+    # ... and a car held at its red light until the agent is across, only this close (the
+    # agent's radius): it will not move
+    held_clearance_m: float = 0.3
+    # On a crosswalk the simulator's vehicles stop for the agent once it is in their way
+    # (SUMO: a person on the crossing lane within the vehicle's width): a vehicle that could
+    # stop in comfort then, after this reaction and this far short of it, is no conflict.
+    yield_on_crosswalks: bool = True
+    yield_reaction_s: float = 0.5
+    yield_margin_m: float = 2.0
     prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
 
     @property
@@ -113,6 +132,11 @@ class CrossingConfig:
             "kerb_margin_m",
             "kerb_clearance_m",
             "hold_search_m",
+            "route_margin_m",
+            "contact_margin_m",
+            "held_clearance_m",
+            "yield_reaction_s",
+            "yield_margin_m",
             "moving_vehicle_mps",
             "moving_vehicle_margin_m",
         ):
@@ -272,6 +296,93 @@ def vehicle_conflict(
     vehicles: Sequence[MovingObstacle],
     horizon_s: float,
     config: CrossingConfig,
+    routes: Mapping[str, VehicleRoute] | None = None,
+    seen_from_m: float | None = None,
+) -> MovingObstacle | None:
+    """A vehicle that can come within ``clearance_m`` of the line within ``horizon_s``, or
+    None: along its route where ``routes`` has one, else along a straight line.
+
+    ``seen_from_m``: where the agent, walking the line from this far away, is on a crossing
+    the simulator's vehicles yield on (None: nowhere); a routed vehicle that could still stop
+    comfortably once the agent is in its way is then no conflict.
+    """
+    routes = routes or {}
+    for vehicle in vehicles:
+        route = routes.get(vehicle.obstacle_id)
+        if route is not None and _route_conflicts(
+            line_xy_m, vehicle, route, horizon_s, config, seen_from_m
+        ):
+            return vehicle
+    unrouted = [o for o in vehicles if o.obstacle_id not in routes]
+    return straight_line_conflict(line_xy_m, unrouted, horizon_s, config)
+
+
+def _route_conflicts(
+    line_xy_m: np.ndarray,
+    vehicle: MovingObstacle,
+    route: VehicleRoute,
+    horizon_s: float,
+    config: CrossingConfig,
+    seen_from_m: float | None,
+) -> bool:
+    """Whether a vehicle driving its route may be in the agent's way before it has crossed:
+    its body is on the line now, or its front can come close to the line within the
+    horizon, unless a red light holds it short of the line all that time or it would stop
+    for the agent in comfort."""
+    if not len(line_xy_m):
+        return False
+    step_m = config.sample_step_m
+    if route.stop_at_m is not None and route.red_for_s >= horizon_s:
+        # held at its red light until the agent is across: only its body in the way counts
+        reach_m = route.width_m / 2 + config.held_clearance_m
+        if box_distance_m(vehicle, line_xy_m) < config.held_clearance_m:
+            return True
+        stops_close_m = first_close_m(line_xy_m, route, reach_m, step_m)
+        return stops_close_m is not None and stops_close_m <= route.stop_at_m
+    if box_distance_m(vehicle, line_xy_m) < config.contact_margin_m:
+        return True
+    contact_m = first_close_m(line_xy_m, route, route.width_m / 2 + config.contact_margin_m, step_m)
+    near_reach_m = route.width_m / 2 + config.clearance_m + config.route_margin_m
+    near_m = first_close_m(line_xy_m, route, near_reach_m, step_m)
+    if near_m is None or earliest_close_s(route, near_m) > horizon_s:
+        return False
+    if seen_from_m is None or contact_m is None:
+        return True
+    return not can_stop_before(
+        route, contact_m, _time_to_reach_s(line_xy_m, route, contact_m, seen_from_m, config),
+        config.yield_reaction_s, config.yield_margin_m,
+    )
+
+
+def box_distance_m(vehicle: MovingObstacle, points_xy_m: np.ndarray) -> float:
+    """The smallest distance from the points to the vehicle's box (its circle for a circle)."""
+    points = np.asarray(points_xy_m, float).reshape(-1, 2)
+    dx, dy = points[:, 0] - vehicle.x_m, points[:, 1] - vehicle.y_m
+    if vehicle.length_m <= 0 or vehicle.width_m <= 0:
+        return float(max(0.0, np.hypot(dx, dy).min() - vehicle.radius_m))
+    c, s = math.cos(vehicle.heading_rad), math.sin(vehicle.heading_rad)
+    along = np.maximum(np.abs(dx * c + dy * s) - vehicle.length_m / 2, 0.0)
+    across = np.maximum(np.abs(-dx * s + dy * c) - vehicle.width_m / 2, 0.0)
+    return float(np.hypot(along, across).min())
+
+
+def _time_to_reach_s(
+    line_xy_m: np.ndarray, route: VehicleRoute, contact_m: float, seen_from_m: float,
+    config: CrossingConfig,
+) -> float:
+    """When the agent, at the reckoned pace from ``seen_from_m`` before the line, reaches
+    the line's point nearest the vehicle's contact point: the latest it is in its way."""
+    path = PathSamples.of(route.path_xy_m, config.sample_step_m)
+    line = PathSamples.of(line_xy_m, config.sample_step_m)
+    along_m = line.locate(path.point_at(contact_m)) if len(line_xy_m) > 1 else 0.0
+    return (seen_from_m + along_m) / config.walk_speed_mps
+
+
+def straight_line_conflict(
+    line_xy_m: np.ndarray,
+    vehicles: Sequence[MovingObstacle],
+    horizon_s: float,
+    config: CrossingConfig,
 ) -> MovingObstacle | None:
     """A vehicle whose constant-velocity path passes within ``clearance_m`` of the line
     within ``horizon_s``, or None. Vehicles are covered by their circles (their size)."""
@@ -321,21 +432,34 @@ def _sweep_may_touch(line_xy_m, cx, cy, vx, vy, horizon_s: float, reach) -> np.n
     return np.hypot(dx, dy) < reach + 1e-9
 
 
+def committed(stretch: CrossingStretch, stopping_m: float) -> bool:
+    """Whether the agent is on the stretch, or too close to stop before it."""
+    return stretch.on_crossing or stretch.entry_m < stopping_m
+
+
+def crossing_horizon_s(stretch: CrossingStretch, config: CrossingConfig) -> float:
+    """How long the line must stay clear: the walk to the far side at the reckoned pace,
+    plus ``min_gap_s``."""
+    return stretch.exit_m / config.walk_speed_mps + config.min_gap_s
+
+
 def decide_crossing(
     stretch: CrossingStretch | None,
     stopping_m: float,
     vehicles: Sequence[MovingObstacle],
     signal: PedestrianSignal | None,
     config: CrossingConfig,
+    routes: Mapping[str, VehicleRoute] | None = None,
 ) -> CrossingDecision:
     """Go or wait before ``stretch`` (see the module docstring for the rules).
 
     ``stopping_m``: how far the agent needs to stop from its current speed; an agent that
-    can no longer stop before the stretch is committed, like one already on it.
+    can no longer stop before the stretch is committed, like one already on it. ``routes``:
+    where vehicles are going (those without one are predicted along a straight line).
     """
     if not config.enabled or stretch is None:
         return CrossingDecision(False, stretch=stretch)
-    if stretch.on_crossing or stretch.entry_m < stopping_m:
+    if committed(stretch, stopping_m):
         return CrossingDecision(False, stretch=stretch)
     # From here to the far side at the reckoned pace (the approach is part of it: the light
     # and the traffic must allow the whole walk, not only the part on the road).
@@ -356,7 +480,11 @@ def decide_crossing(
         fresh = since is not None and since <= config.fresh_green_window_s
         if too_short and not fresh:
             return CrossingDecision(True, SIGNAL_ENDING, stretch)
-    vehicle = vehicle_conflict(stretch.line_xy_m, vehicles, crossing_s + config.min_gap_s, config)
+    horizon_s = crossing_horizon_s(stretch, config)
+    seen_from_m = stretch.entry_m if stretch.crosswalk and config.yield_on_crosswalks else None
+    vehicle = vehicle_conflict(
+        stretch.line_xy_m, vehicles, horizon_s, config, routes, seen_from_m
+    )
     if vehicle is not None:
         return CrossingDecision(True, VEHICLE_APPROACHING, stretch, vehicle.obstacle_id)
     return CrossingDecision(False, stretch=stretch)

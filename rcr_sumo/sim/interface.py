@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
+import numpy as np
+
 from rcr_sumo.errors import SimulationError
 from rcr_sumo.maps.semantic_map import SemanticMap
 
@@ -128,6 +130,30 @@ class PedestrianSignal:
     clearance_s: float = 0.0
 
 
+@dataclass(frozen=True)
+class VehicleRoute:
+    """Where a vehicle is going, and how fast it can get there.
+
+    ``path_xy_m``: its front bumper's path from where it is now along the lanes it will take
+    (through the junctions ahead, turns included), as far as it could drive within the
+    horizon the world was asked about. Along that path it can go no faster than accelerating
+    at ``max_accel_mps2`` up to ``max_speed_mps``; ``decel_mps2`` is how hard it brakes
+    in comfort. ``stop_at_m``: an arc length it cannot pass for the next ``red_for_s``
+    seconds (its light is red), or None.
+    """
+
+    vehicle_id: str
+    path_xy_m: np.ndarray  # (N, 2); path_xy_m[0] is the front bumper now
+    speed_mps: float
+    max_speed_mps: float
+    max_accel_mps2: float
+    length_m: float
+    width_m: float
+    decel_mps2: float = 4.5  # SUMO's default for passenger cars
+    stop_at_m: float | None = None
+    red_for_s: float = 0.0
+
+
 @runtime_checkable
 class World(Protocol):
     """A simulated world with one agent in it."""
@@ -168,3 +194,6 @@ class World(Protocol):
     #     pedestrian_signal_at(x_m, y_m) -> PedestrianSignal | None
     # the light of the crossing at a point. The navigator prefers it, asking about the
     # point where its path enters a crosswalk, and falls back to pedestrian_signal_ahead.
+    #     vehicle_routes(vehicle_ids, horizon_s) -> dict[str, VehicleRoute]
+    # where those vehicles are going within horizon_s; the crossing guard predicts a vehicle
+    # with a route along it, and one without along a straight line.

@@ -67,9 +67,11 @@ from rcr_sumo.sim.interface import (  # unicycle_step: re-exported for older imp
     PedestrianSignal,
     Pose,
     UnicycleAgent,
+    VehicleRoute,
 )
 from rcr_sumo.sim.safety import SafetyConfig, SafetyReport, check_safety
 from rcr_sumo.sim.traffic import TrafficFiles
+from rcr_sumo.sim.vehicle_paths import cut_from, join_shapes, red_for_s
 from rcr_sumo.sumo_tools import binary
 
 HOME_EDGE_ID = "rcr_home"
@@ -96,6 +98,8 @@ PASSED_AGENT_M = 2.0
 CROSSING_END_ZONE_M = 1.5
 
 # person.moveToXY keepRoute codes (bit 0 keep route, bit 1 leave the lanes, bit 2 any lane)
+# vType jmStoplineGap's default: a vehicle at a red light stops this far before its stop line
+STOPLINE_GAP_M = 1.0
 KEEP_ROUTE_SNAP = 0
 KEEP_ROUTE_FREE_HOME = 3
 KEEP_ROUTE_FREE_ANY_LANE = 6
@@ -717,6 +721,8 @@ class SumoWorld(UnicycleAgent):
         self._signal_links: dict[str, list[tuple[str, int]]] = {}
         self._programs: dict[tuple[str, str], tuple[tuple[float, str], ...]] = {}
         self._pedestrian_links: dict[str, set[int]] = {}  # light -> its crossings' links
+        self._lanes: dict[str, tuple[tuple, float]] = {}  # lane -> (shape, speed limit)
+        self._successor: dict[str, str] = {}  # internal lane -> the lane it leads into
         self.max_placement_error_m = 0.0
         self.placement_misses = 0  # steps where SUMO's position left the tolerance
         self.keep_route_counts: dict[int, int] = {}
@@ -926,6 +932,91 @@ class SumoWorld(UnicycleAgent):
             phase_done_s + _same_state_s(phases, index, link_index, state, -1),
             clearance_s,
         )
+
+    def vehicle_routes(
+        self, vehicle_ids: Sequence[str], horizon_s: float
+    ) -> dict[str, VehicleRoute]:
+        """Where each vehicle goes within ``horizon_s``: its front bumper's path along the
+        lanes its route takes (SUMO's best lanes, through each junction's internal lanes),
+        its top speed there, its acceleration, and its red light ahead. A vehicle SUMO
+        cannot tell about (gone, or off any lane) has none."""
+        self._require_open()
+        routes = {}
+        for vid in vehicle_ids:
+            try:
+                routes[vid] = self._vehicle_route(vid, horizon_s)
+            except (libsumo.TraCIException, LookupError):
+                continue
+        return routes
+
+    def _vehicle_route(self, vid: str, horizon_s: float) -> VehicleRoute:
+        vehicle = libsumo.vehicle
+        lane = vehicle.getLaneID(vid)
+        if not lane:
+            raise LookupError(vid)
+        lanes = [lane, *self._lanes_ahead(vid, lane)]
+        speed_mps = vehicle.getSpeed(vid)
+        limit_mps = max(self._lane(name)[1] for name in lanes) * vehicle.getSpeedFactor(vid)
+        top_mps = max(speed_mps, min(limit_mps, vehicle.getMaxSpeed(vid)))
+        here = cut_from(self._lane(lane)[0], vehicle.getLanePosition(vid))
+        shapes = [here, *(self._lane(name)[0] for name in lanes[1:])]
+        stop_at_m, red_s = self._red_light_ahead(vid)
+        return VehicleRoute(
+            vid, join_shapes(shapes, top_mps * horizon_s), speed_mps, top_mps,
+            vehicle.getAccel(vid), vehicle.getLength(vid), vehicle.getWidth(vid),
+            vehicle.getDecel(vid), stop_at_m, red_s,
+        )
+
+    def _lanes_ahead(self, vid: str, lane: str) -> list[str]:
+        """The lanes after ``lane`` on the vehicle's way: the rest of the junction it is in,
+        then for each link ahead its internal lanes and the lane it leads into."""
+        lanes = self._through_junction(lane) if lane.startswith(":") else []
+        for link in libsumo.vehicle.getNextLinks(vid):
+            into, via = link[0], link[4]  # (lane, priority, open, foe, via, state, ...)
+            if into in lanes:
+                continue
+            lanes += [via, *self._through_junction(via)] if via else []
+            if not lanes or lanes[-1] != into:
+                lanes.append(into)
+        return [name for name in lanes if name]
+
+    def _through_junction(self, internal_lane: str) -> list[str]:
+        """The lanes an internal lane leads into up to and including the first normal lane
+        (a junction may chain internal lanes)."""
+        chain, lane = [], internal_lane
+        while lane.startswith(":") and len(chain) < 8:
+            if lane not in self._successor:
+                links = libsumo.lane.getLinks(lane)
+                self._successor[lane] = links[0][0] if links else ""
+            lane = self._successor[lane]
+            if not lane:
+                break
+            chain.append(lane)
+        return chain
+
+    def _lane(self, lane: str) -> tuple[tuple, float]:
+        """(shape, speed limit) of a lane, read once."""
+        if lane not in self._lanes:
+            self._lanes[lane] = (
+                tuple(libsumo.lane.getShape(lane)), libsumo.lane.getMaxSpeed(lane)
+            )
+        return self._lanes[lane]
+
+    def _red_light_ahead(self, vid: str) -> tuple[float | None, float]:
+        """(how far its front can go, seconds the light stays red) of the vehicle's next
+        light if that shows it red now, else (None, 0). SUMO stops a vehicle
+        ``STOPLINE_GAP_M`` short of the stop line."""
+        upcoming = libsumo.vehicle.getNextTLS(vid)
+        if not upcoming:
+            return None, 0.0
+        tls_id, link_index, distance_m, state = upcoming[0]
+        if state not in "ru":
+            return None, 0.0
+        lights = libsumo.trafficlight
+        phase_left_s = max(0.0, lights.getNextSwitch(tls_id) - self._sumo_time_s)
+        phases = self._phases(tls_id)
+        red_s = red_for_s(phases, lights.getPhase(tls_id), phase_left_s, link_index)
+        return max(0.0, float(distance_m) - STOPLINE_GAP_M), red_s
 
     def _phases(self, tls_id: str) -> tuple[tuple[float, str], ...]:
         """(duration, state string) of each phase of the light's running program (cached;

@@ -1,0 +1,101 @@
+"""When can a vehicle, driving along its own route, reach the agent's line across a street?
+
+A straight-line prediction misses the vehicles that turn: downtown's crosswalk collisions
+were cars that turned right into the crossing the agent had just stepped onto, whose
+heading pointed past it a second before. The world tells where each vehicle is going
+(:class:`~rcr_sumo.sim.interface.VehicleRoute`: its front bumper's path through the
+junction and beyond); here that path is met with the agent's line, and the earliest time
+the vehicle can be there is bounded by its motion: from its speed now, accelerating at its
+maximum up to its top speed, and not past a red light before the light changes.
+
+The bound is a lower bound on the arrival time, never an estimate: a gap is accepted only
+if even the fastest vehicle the route allows arrives after the agent has cleared, or if
+that vehicle can still stop comfortably once the agent is in its way (see
+:func:`can_stop_before`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rcr_sumo.planning.dwa import distance_to_polyline
+from rcr_sumo.sim.interface import VehicleRoute
+
+
+def earliest_arrival_s(
+    distance_m: float, speed_mps: float, max_speed_mps: float, max_accel_mps2: float
+) -> float:
+    """The soonest a vehicle at ``speed_mps`` covers ``distance_m``, accelerating at
+    ``max_accel_mps2`` until ``max_speed_mps`` (a vehicle already faster keeps its speed)."""
+    if distance_m <= 0:
+        return 0.0
+    top_mps = max(max_speed_mps, speed_mps)
+    if max_accel_mps2 <= 0 or top_mps <= speed_mps:
+        return distance_m / speed_mps if speed_mps > 0 else math.inf
+    to_top_s = (top_mps - speed_mps) / max_accel_mps2
+    to_top_m = speed_mps * to_top_s + 0.5 * max_accel_mps2 * to_top_s**2
+    if distance_m <= to_top_m:
+        root = math.sqrt(speed_mps**2 + 2 * max_accel_mps2 * distance_m)
+        return (root - speed_mps) / max_accel_mps2
+    return to_top_s + (distance_m - to_top_m) / top_mps
+
+
+def fastest_state(route: VehicleRoute, after_s: float) -> tuple[float, float]:
+    """(distance [m], speed [m/s]) of the vehicle after ``after_s`` seconds at full
+    acceleration up to its top speed: the farthest and fastest it can be then."""
+    top_mps = max(route.max_speed_mps, route.speed_mps)
+    accel = max(route.max_accel_mps2, 0.0)
+    to_top_s = min(after_s, (top_mps - route.speed_mps) / accel) if accel > 0 else 0.0
+    distance_m = route.speed_mps * to_top_s + 0.5 * accel * to_top_s**2
+    speed_mps = route.speed_mps + accel * to_top_s
+    return distance_m + speed_mps * (after_s - to_top_s), speed_mps
+
+
+def first_close_m(
+    line_xy_m: np.ndarray, route: VehicleRoute, reach_m: float, sample_step_m: float
+) -> float | None:
+    """Arc length along the vehicle's path where its front first comes within ``reach_m``
+    of the line (0 if it is there now), or None if its path never does."""
+    path = np.asarray(route.path_xy_m, float).reshape(-1, 2)
+    if not len(path) or not len(line_xy_m):
+        return None
+    if len(path) == 1:
+        samples, s_m = path, np.zeros(1)
+    else:
+        vertex_s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        s_m = np.append(np.arange(0.0, vertex_s[-1], sample_step_m), vertex_s[-1])
+        samples = np.stack(
+            [np.interp(s_m, vertex_s, path[:, 0]), np.interp(s_m, vertex_s, path[:, 1])], 1
+        )
+    close = np.flatnonzero(distance_to_polyline(samples, line_xy_m) < reach_m)
+    return float(s_m[close[0]]) if len(close) else None
+
+
+def earliest_close_s(route: VehicleRoute, close_m: float) -> float:
+    """The soonest the vehicle's front reaches arc length ``close_m`` of its path, waiting
+    first at its red light if the light stands before that point."""
+    arrival_s = earliest_arrival_s(
+        close_m, route.speed_mps, route.max_speed_mps, route.max_accel_mps2
+    )
+    if route.stop_at_m is not None and close_m > route.stop_at_m:
+        arrival_s = max(arrival_s, route.red_for_s)
+    return arrival_s
+
+
+def can_stop_before(
+    route: VehicleRoute,
+    contact_m: float,
+    seen_after_s: float,
+    reaction_s: float,
+    margin_m: float,
+) -> bool:
+    """Whether the vehicle, were it to accelerate flat out until ``seen_after_s`` (when
+    it first sees the agent in its way), could still stop at its comfortable deceleration,
+    after ``reaction_s``, ``margin_m`` before arc length ``contact_m`` of its path."""
+    if route.decel_mps2 <= 0:
+        return False
+    distance_m, speed_mps = fastest_state(route, seen_after_s)
+    braking_m = speed_mps * reaction_s + speed_mps**2 / (2 * route.decel_mps2)
+    return distance_m + braking_m + margin_m <= contact_m
