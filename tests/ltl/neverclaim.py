@@ -8,7 +8,6 @@ move to ``accept_all``, an accepting state looping on true (which ``skip`` also 
 
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess
@@ -22,8 +21,13 @@ GOTO = re.compile(r"^::\s*(.*?)\s*->\s*goto\s+([A-Za-z_][A-Za-z0-9_]*)\s*$")
 ATOMIC = re.compile(r"^::\s*atomic\s*\{\s*(.*?)\s*->\s*assert\(.*\)\s*\}\s*$")
 
 
+def find_spin() -> str | None:
+    """Spin on PATH, or None. PATH alone decides, so a PATH without it simulates "no spin"."""
+    return shutil.which("spin")
+
+
 def spin_path() -> str:
-    path = shutil.which("spin") or ("/usr/bin/spin" if os.path.exists("/usr/bin/spin") else None)
+    path = find_spin()
     if path is None:
         raise RuntimeError("spin is required for the differential tests (apt-get install spin)")
     return path

@@ -1,11 +1,14 @@
 """Differential check against ``spin -f`` on the corpus (random X-free formulas plus the
 navigation patterns): same language on random lassos, and state counts recorded.
 
-Spin is required (CI installs it); these tests fail loudly when it is missing.
+Without spin on PATH these tests are skipped, so the README's test command passes on any
+machine; with ``RCR_SUMO_REQUIRE_SPIN=1`` (``.ci/run`` sets it, and installs spin) a missing
+spin fails them instead, so CI never silently loses the differential check.
 """
 
 from __future__ import annotations
 
+import os
 import random
 import statistics
 import zlib
@@ -16,11 +19,40 @@ import pytest
 from rcr_sumo.ltl import Formula, to_buchi, to_spin
 from tests.ltl.automata import PlainBuchi, plain_accepts
 from tests.ltl.corpus import corpus, random_lassos, short_id, spin_comparable
-from tests.ltl.neverclaim import parse_never_claim, spin_automaton, spin_state_count
+from tests.ltl.neverclaim import (
+    find_spin,
+    parse_never_claim,
+    spin_automaton,
+    spin_state_count,
+)
 from tests.ltl.oracle import holds_on_lasso
 
 SPIN_CORPUS = [f for f in corpus() if spin_comparable(f)]
 LASSOS = 30
+REQUIRE_SPIN_VARIABLE = "RCR_SUMO_REQUIRE_SPIN"
+
+
+def spin_is_required() -> bool:
+    """Whether the environment asks for spin: ``1`` yes, ``0`` or unset no, anything else is
+    a mistake (a CI typo such as ``true`` must not quietly turn the check into skips)."""
+    value = os.environ.get(REQUIRE_SPIN_VARIABLE, "")
+    if value not in ("", "0", "1"):
+        pytest.fail(f"{REQUIRE_SPIN_VARIABLE} must be 1 or 0, not {value!r}", pytrace=False)
+    return value == "1"
+
+
+def need_spin() -> None:
+    """Skip the calling test when spin is missing, or fail it if the environment requires spin.
+
+    Called inside the test (not in a fixture) so that a required, missing spin is reported as
+    a failed test rather than as a setup error."""
+    required = spin_is_required()  # checked even with spin present: a typo shows in CI too
+    if find_spin() is not None:
+        return
+    missing = "spin is not on PATH (Debian: apt-get install spin)"
+    if required:
+        pytest.fail(f"{missing}, and {REQUIRE_SPIN_VARIABLE}=1 requires it", pytrace=False)
+    pytest.skip(f"{missing}; set {REQUIRE_SPIN_VARIABLE}=1 to make this a failure")
 
 
 @cache
@@ -34,6 +66,7 @@ def test_corpus_is_big_enough():
 
 @pytest.mark.parametrize("formula", SPIN_CORPUS, ids=short_id)
 def test_spin_and_rcr_sumo_accept_the_same_lassos(formula):
+    need_spin()
     ours, theirs = to_buchi(formula), spin_for(formula)
     names = sorted(formula.propositions)
     rng = random.Random(zlib.crc32(str(formula).encode()))
@@ -45,6 +78,7 @@ def test_spin_and_rcr_sumo_accept_the_same_lassos(formula):
 
 
 def test_state_counts_are_about_spins(record_property):
+    need_spin()
     ratios = []
     for formula in SPIN_CORPUS:
         ours, theirs = len(to_buchi(formula).states), spin_state_count(spin_for(formula))
