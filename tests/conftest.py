@@ -1,16 +1,16 @@
-"""Shared test fixtures: where the repository, the shipped nets and ../shared are."""
+"""Shared test fixtures: where the repository, the shipped nets and the test data are.
+
+Every file a test reads is inside the repository (a user's clone has nothing beside it)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import pytest
-
 from rcr_sumo.maps.nets import NetFiles, resolve_net
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 NETS_DIR = REPO_ROOT / "nets"
-SHARED_DIR = REPO_ROOT.parent / "shared"
+TEST_DATA_DIR = REPO_ROOT / "tests" / "data"  # its README gives each file's source and license
 
 # The maps rcr-sumo ships (nets/README.md): every one must pass the map tests.
 SHIPPED_NETS = ("grid", "village", "downtown", "town10hd")
@@ -21,8 +21,6 @@ def shipped_net_files(name: str) -> NetFiles:
     return resolve_net(NETS_DIR / name)
 
 
-@pytest.fixture
-def shared_dir() -> Path:
-    if not SHARED_DIR.is_dir():
-        pytest.fail(f"../shared not found next to the repository ({SHARED_DIR})")
-    return SHARED_DIR
+def shipped_source(name: str, file_name: str) -> Path:
+    """A file a shipped net was built from (``nets/NAME/source/``), reused as test input."""
+    return NETS_DIR / name / "source" / file_name

@@ -1,4 +1,5 @@
-"""The house rules, checked: stage layering, the one libsumo importer, README vs CI."""
+"""The house rules, checked: stage layering, the one libsumo importer, README vs CI, and
+tests that need nothing outside the repository."""
 
 from __future__ import annotations
 
@@ -29,6 +30,16 @@ FLOORS = {
     "commands": 7,
 }
 SUMO_BRIDGE = PACKAGE / "sim" / "sumo_bridge.py"
+TESTS = REPO_ROOT / "tests"
+
+# Ways a test could reach the ../shared folder next to the developers' checkout, which a
+# user's clone never has: the relative path itself, or "shared" joined onto a path.
+SHARED_REFERENCES = re.compile(
+    r"""\.\.[/\\]shared"""  # ../shared, ..\shared
+    r"""|/\s*["']shared["']"""  # parent / "shared"
+    r"""|["']shared["']\s*/"""  # "shared" / "data"
+    r"""|join\w*\([^)]*["']shared["']"""  # os.path.join(..., "shared"), .joinpath("shared")
+)
 
 
 def _room(path: Path) -> str:
@@ -85,3 +96,32 @@ def test_ci_runs_exactly_the_readme_test_command():
     command = match.group(1).strip()
     ci_lines = [line.strip() for line in (REPO_ROOT / ".ci" / "run").read_text().splitlines()]
     assert command in ci_lines
+
+
+def test_ci_requires_spin():
+    """CI must run the spin comparison, not skip it: .ci/run exports the variable that turns
+    a missing spin into failures (tests/ltl/test_spin.py)."""
+    ci_lines = [line.strip() for line in (REPO_ROOT / ".ci" / "run").read_text().splitlines()]
+    assert "export RCR_SUMO_REQUIRE_SPIN=1" in ci_lines
+
+
+def _text_files_under(folder: Path):
+    for path in sorted(folder.rglob("*")):
+        if not path.is_file() or "__pycache__" in path.parts:
+            continue
+        try:
+            yield path, path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:  # binary test data (.pbf, .gz): no paths in it
+            continue
+
+
+def test_no_test_reads_the_developers_shared_folder():
+    """Every file a test needs is in the repository (tests/data/, nets/): a fresh clone passes."""
+    offences = [
+        f"{path.relative_to(REPO_ROOT)}:{text.count(chr(10), 0, match.start()) + 1}: "
+        f"{match.group(0)!r}"
+        for path, text in _text_files_under(TESTS)
+        if path != Path(__file__).resolve()  # this file names the patterns it looks for
+        for match in SHARED_REFERENCES.finditer(text)
+    ]
+    assert not offences, "\n".join(offences)

@@ -15,12 +15,23 @@ from rcr_sumo.maps import convert as convert_module
 from rcr_sumo.maps.convert import build_grid, convert_town, net_stats
 from rcr_sumo.maps.convert_polygons import read_label_polygons
 from rcr_sumo.maps.nets import resolve_net
-from tests.conftest import NETS_DIR, REPO_ROOT, SHARED_DIR, SHIPPED_NETS, shipped_net_files
+from tests.conftest import (
+    NETS_DIR,
+    REPO_ROOT,
+    SHIPPED_NETS,
+    TEST_DATA_DIR,
+    shipped_net_files,
+    shipped_source,
+)
 
 pytestmark = pytest.mark.sumo
 
-OSM_DIR = SHARED_DIR / "data" / "osm"
-CARLA_DIR = SHARED_DIR / "data" / "carla"
+# Real inputs, all in the repository (tests/data/README.md): the shipped nets' own sources
+# and one plain-XML OpenStreetMap extract.
+NYC_PBF = shipped_source("downtown", "nyc-lower-east-side.osm.pbf")
+HOYERSWERDA_PBF = shipped_source("village", "hoyerswerda.osm.pbf")
+TOWN10HD_XODR = shipped_source("town10hd", "Town10HD.xodr")
+LAUFAMHOLZ_OSM = TEST_DATA_DIR / "nuremberg-laufamholz.osm"
 
 
 def run_convert(argv: list[str], monkeypatch, capsys) -> tuple[int, str, str]:
@@ -98,7 +109,7 @@ def test_malformed_osm_xml(tmp_path, monkeypatch, capsys):
 
 def test_truncated_pbf(tmp_path, monkeypatch, capsys):
     source = tmp_path / "cut.osm.pbf"
-    source.write_bytes((OSM_DIR / "nyc-lower-east-side.osm.pbf").read_bytes()[:20000])
+    source.write_bytes(NYC_PBF.read_bytes()[:20000])
     code, _, err = run_convert([str(source), "-o", str(tmp_path / "out")], monkeypatch, capsys)
     assert_clean_failure(code, err, tmp_path, "not a readable OpenStreetMap file")
     assert not (tmp_path / "out").exists()
@@ -196,7 +207,7 @@ def test_small_street_converts(tmp_path):
 
 
 def test_real_osm_extract(tmp_path, monkeypatch, capsys):
-    source = OSM_DIR / "nuremberg-laufamholz.osm"
+    source = LAUFAMHOLZ_OSM
     out = tmp_path / "laufamholz"
     code, stdout, err = run_convert([str(source), "-o", str(out)], monkeypatch, capsys)
     assert code == 0, err
@@ -219,7 +230,7 @@ def test_real_osm_extract(tmp_path, monkeypatch, capsys):
 def test_bbox_crop_osm(tmp_path):
     full = net_stats(shipped_net_files("village").net_path)
     box = "14.245,51.435,14.250,51.438"  # about 350 m x 330 m of Hoyerswerda's centre
-    result = convert_town(OSM_DIR / "hoyerswerda.osm.pbf", tmp_path / "crop", bbox=box)
+    result = convert_town(HOYERSWERDA_PBF, tmp_path / "crop", bbox=box)
     assert 0 < result.stats.edges < full.edges / 4
     # streets crossing the border are kept whole, so allow some overhang
     assert result.stats.width_m < 1000 and result.stats.height_m < 1000
@@ -227,7 +238,7 @@ def test_bbox_crop_osm(tmp_path):
 
 
 def test_bbox_crop_opendrive(tmp_path):
-    result = convert_town(CARLA_DIR / "Town10HD.xodr", tmp_path / "t10", bbox="0,0,100,100")
+    result = convert_town(TOWN10HD_XODR, tmp_path / "t10", bbox="0,0,100,100")
     full = net_stats(shipped_net_files("town10hd").net_path)
     assert 0 < result.stats.edges < full.edges
     assert result.stats.crossings > 0
@@ -280,11 +291,11 @@ def test_shipped_net_is_a_pedestrian_town(name):
 
 
 def test_shipped_sources_and_licences():
-    assert (NETS_DIR / "village" / "source" / "hoyerswerda.osm.pbf").is_file()
-    assert (NETS_DIR / "downtown" / "source" / "nyc-lower-east-side.osm.pbf").is_file()
-    assert (NETS_DIR / "town10hd" / "source" / "Town10HD.xodr").is_file()
-    carla_licence = NETS_DIR / "town10hd" / "source" / "LICENSE-CARLA-MAPS.txt"
-    assert carla_licence.read_bytes() == (CARLA_DIR / "LICENSE-CARLA-MAPS.txt").read_bytes()
+    assert HOYERSWERDA_PBF.is_file() and NYC_PBF.is_file() and TOWN10HD_XODR.is_file()
+    # CARLA's MIT licence, shipped with the town: its grant and the copyright holder
+    carla_licence = shipped_source("town10hd", "LICENSE-CARLA-MAPS.txt").read_text()
+    assert "MIT license" in carla_licence and "Permission is hereby granted" in carla_licence
+    assert "Computer Vision Center (CVC)" in carla_licence
     assert "CARLA" in (NETS_DIR / "town10hd" / "source" / "ATTRIBUTION").read_text()
 
 
