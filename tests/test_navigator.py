@@ -172,6 +172,7 @@ def _sidewalk_pair(smap, rng, distance_m=(80.0, 140.0)):
     raise AssertionError("no sidewalk pair found")
 
 
+@pytest.mark.slow
 def test_village_sidewalk_goal_is_reached_on_sidewalks(village_map, village_instances):
     start, goal = _sidewalk_pair(village_map, np.random.default_rng(7), distance_m=(50.0, 90.0))
     world = KinematicWorld(village_map, Pose(start[0], start[1], 0.0))

@@ -157,6 +157,7 @@ def _logs(out_dir):
     return sorted(out_dir.glob("*.mcap"))
 
 
+@pytest.mark.slow
 @pytest.mark.sumo
 def test_the_batch_writes_a_complete_log_per_method_and_episode(batch):
     assert batch["code"] == 0
@@ -203,6 +204,7 @@ def _result(path):
     return {key: result[key] for key in ("success", "reason", "time_s", "path_length_m")}
 
 
+@pytest.mark.slow
 @pytest.mark.sumo
 def test_dask_runs_the_same_requests_to_the_same_outcomes(batch, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
@@ -222,6 +224,7 @@ def test_dask_runs_the_same_requests_to_the_same_outcomes(batch, tmp_path):
         assert local["success"] == outcome.success and local["reason"] == outcome.reason
 
 
+@pytest.mark.slow
 @pytest.mark.sumo
 def test_the_eval_command_runs_on_a_dask_scheduler(batch, capsys):
     distributed = pytest.importorskip("dask.distributed")

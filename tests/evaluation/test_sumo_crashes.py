@@ -68,6 +68,7 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
         }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "scenario, trace, modes",
     [
@@ -99,6 +100,7 @@ def test_a_trace_that_crashed_libsumo_now_replays_to_its_end(scenario, trace, mo
     assert math.isfinite(result.value["max_placement_error_m"])
 
 
+@pytest.mark.slow
 def test_a_car_brakes_for_the_agent_that_walked_out_of_a_junction_into_its_lane(tmp_path):
     # Downtown full episode 3 (at 918b113): the agent walked 94#1 -> junction 90 -> 94#2 down
     # the middle of the lane, and car 51, coming the same way 19 m behind at 12 m/s, drove

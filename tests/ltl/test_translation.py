@@ -31,6 +31,7 @@ from tests.ltl.strategies import formulas_over_some_props, lassos
 LASSOS_PER_FORMULA = 8
 
 
+@pytest.mark.slow
 @settings(max_examples=600, deadline=None, derandomize=True)
 @given(formulas_over_some_props(depth=5), st.lists(lassos(), min_size=LASSOS_PER_FORMULA,
                                                    max_size=LASSOS_PER_FORMULA))
@@ -41,6 +42,7 @@ def test_automaton_agrees_with_the_semantics(formula, words):
         assert automaton.accepts_lasso(prefix, cycle) == expected, (str(formula), prefix, cycle)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, derandomize=True)
 @given(formulas_over_some_props(depth=4), st.lists(lassos(), min_size=6, max_size=6))
 def test_independent_acceptance_check_agrees(formula, words):
@@ -51,6 +53,7 @@ def test_independent_acceptance_check_agrees(formula, words):
         assert plain_accepts(plain, prefix, cycle) == automaton.accepts_lasso(prefix, cycle)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, derandomize=True)
 @given(formulas_over_some_props(depth=5), st.lists(lassos(), min_size=4, max_size=4))
 def test_normal_form_keeps_the_semantics(formula, words):
@@ -67,6 +70,7 @@ def _operators(formula: Formula):
         yield from _operators(arg)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, derandomize=True)
 @given(formulas_over_some_props(depth=4))
 def test_automaton_is_well_formed(formula):

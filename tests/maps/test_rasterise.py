@@ -55,6 +55,7 @@ def _boundary_cells(geometry, grid: Grid, tolerance_m: float) -> np.ndarray:
 point = st.tuples(st.floats(-20, 20), st.floats(-20, 20))
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, derandomize=True)
 @given(st.lists(point, min_size=3, max_size=12), st.floats(0.2, 2.0))
 def test_fill_matches_shapely_on_random_polygons(points, resolution_m):

@@ -132,6 +132,7 @@ def test_commonsense_only_fails_to_reach_a_far_goal_that_reactive_reaches():
     assert _relaxed_labels(reactive) == ["grass"]
 
 
+@pytest.mark.slow
 def test_random_relaxes_reproducibly_by_seed():
     town = street(100, CROSSWALK_AHEAD)
     runs = [_run(town, START, GOAL_ACROSS, "random", seed=seed)[1] for seed in (1, 1, 2, 3, 4)]

@@ -575,6 +575,7 @@ def test_signal_ahead_is_the_crossing_the_agent_walks_into(signal_net, cache_dir
     assert distances == sorted(distances, reverse=True) and distances[-1] == 0.0
 
 
+@pytest.mark.slow
 def test_the_navigator_crosses_a_signalled_crossing_on_green_only(signal_net, cache_dir):
     # north on the west sidewalk of the road B0-B1, over the crossing south of junction B1
     # (x 96.8 -> 103.2 at y 94.8) to the east sidewalk; the agent sets off at the end of a
@@ -638,6 +639,7 @@ def run_scripted_episode(net: str, routes: str, cache_dir: str, seed: int, steps
     return trace
 
 
+@pytest.mark.slow
 def test_same_seed_gives_the_same_run_step_for_step(grid_traffic, cache_dir):
     args = (str(GRID_NET), str(grid_traffic.route_paths[0]), str(cache_dir), 7, 800)
     first = run_in_worker(run_scripted_episode, *args, timeout_s=120)
