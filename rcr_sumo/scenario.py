@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,8 +21,9 @@ import tomllib
 from scipy import ndimage
 
 from rcr_sumo.errors import RcrError, ScenarioError
-from rcr_sumo.ltl import parse
+from rcr_sumo.ltl import parse, to_buchi
 from rcr_sumo.maps.nets import NetFiles, resolve_net
+from rcr_sumo.maps.rasterise import cached_semantic_map
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.maps.street_grid import street_grid
 from rcr_sumo.planning.dwa import DwaConfig
@@ -31,6 +33,12 @@ from rcr_sumo.sim.perception import SensorConfig
 from rcr_sumo.sim.traffic import TrafficConfig, TrafficFiles
 
 SIDEWALKS_ONLY = "F goal & G(!road & !crosswalk & !grass)"
+# Propositions a task may name without declaring them: the map's classes, one region of a
+# class by its name (crosswalk_9375, crosswalk_9375_1), and the goal. Anything else is
+# true nowhere, so `G !raod` would silently allow the road: it must be declared.
+CLASS_PROPOSITIONS = tuple(label.key for label in Label)
+GOAL_PROPOSITION = "goal"
+REGION_NAME = re.compile(rf"(?:{'|'.join(CLASS_PROPOSITIONS)})_\d+(?:_\d+)?")
 SCENARIO_FORMAT = 1
 ROBOT_KEYS = tuple(f.name for f in dataclasses.fields(DwaConfig) if f.name != "dt_s")
 
@@ -91,19 +99,60 @@ class Scenario:
         )
 
     def check_against(self, semantic: SemanticMap) -> None:
-        """Fixed start and goal must lie on the map, outside buildings."""
+        """Fixed start and goal must lie on the map, outside buildings, and the task must
+        allow the ground the agent starts on (the start is never relaxed)."""
         for key, xy in (("agent.start_xy_m", self.start_xy_m), ("agent.goal_xy_m", self.goal_xy_m)):
             if xy is None:
                 continue
             label = Label(int(semantic.label_at(*xy)))
             if label is Label.UNKNOWN:
                 xmin, ymin, xmax, ymax = semantic.bounds_m
+                inside = xmin <= xy[0] <= xmax and ymin <= xy[1] <= ymax
                 raise ScenarioError(
-                    f"{self.path}: {key} = {list(xy)} is off the map "
-                    f"(x {xmin:.0f}..{xmax:.0f}, y {ymin:.0f}..{ymax:.0f})"
+                    f"{self.path}: {key} = {list(xy)} is "
+                    + ("on no mapped ground (a void in the net)" if inside else "off the map")
+                    + f" (x {xmin:.0f}..{xmax:.0f}, y {ymin:.0f}..{ymax:.0f})"
                 )
             if label is Label.BUILDING:
                 raise ScenarioError(f"{self.path}: {key} = {list(xy)} is inside a building")
+        if self.start_xy_m is not None:
+            start_label = Label(int(semantic.label_at(*self.start_xy_m)))
+            where = f"agent.start_xy_m = {list(self.start_xy_m)} is on {start_label.key}"
+        else:
+            start_label, where = Label.SIDEWALK, "agent.sample starts the agent on a sidewalk"
+        if not self.task_allows_start(start_label):
+            raise ScenarioError(
+                f"{self.path}: {where}, which task.formula forbids from the first step "
+                f"({self.task}); the start is never relaxed, so start where the task allows"
+            )
+
+    def task_allows_start(self, label: Label) -> bool:
+        """Whether the task's automaton has a move on the first step for a start on
+        ``label`` (the navigator's start check, before any episode runs)."""
+        automaton = to_buchi(self.task)
+        return bool(automaton.successors(automaton.initial, frozenset({label.key})))
+
+    def semantic_map(self) -> SemanticMap:
+        """The net's semantic map (cached next to the net); a net that cannot be read is
+        this scenario's error."""
+        try:
+            return cached_semantic_map(self.net, self.resolution_m)
+        except RcrError as error:
+            raise ScenarioError(f"{self.path}: scenario.net: {error}") from None
+
+    def check_on_map(self, episodes: tuple[int, ...] = (0,)) -> SemanticMap:
+        """Every check that needs the map, in the caller's process before any worker:
+        the net reads, start and goal are on walkable ground the task allows, and the
+        sampler finds endpoints for ``episodes``."""
+        semantic = self.semantic_map()
+        self.check_against(semantic)
+        for episode in episodes:
+            try:
+                self.endpoints(semantic, episode)
+            except ScenarioError as error:
+                where = f"{self.path}: agent.sample, episode {episode}"
+                raise ScenarioError(f"{where}: {error}") from None
+        return semantic
 
 
 # --- reading ---------------------------------------------------------------------------
@@ -154,6 +203,8 @@ class _Table:
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
         ):
             raise ScenarioError(f"{self._where(key)} must be [x, y] in metres, got {value!r}")
+        if not all(math.isfinite(v) for v in value):
+            raise ScenarioError(f"{self._where(key)} must be finite numbers, got {value!r}")
         return (float(value[0]), float(value[1]))
 
     def file(self, key: str, *, required=False, must_exist=True) -> Path | None:
@@ -322,10 +373,10 @@ def _read_sensor(table: _Table) -> SensorConfig:
 
 def _read_robot(table: _Table, step_length_s: float) -> DwaConfig:
     values = {}
-    for key in ROBOT_KEYS:
-        if key in table.data:
-            default = getattr(DwaConfig, key)
-            values[key] = table.get(key, type(default) if not isinstance(default, float) else float)
+    for key in ROBOT_KEYS:  # every key is looked up, so an unknown one's error lists them
+        default = getattr(DwaConfig, key)
+        kind = float if isinstance(default, float) else type(default)
+        values[key] = table.get(key, kind, default)
     table.finish()
     try:
         return DwaConfig(dt_s=step_length_s, **values)
@@ -335,14 +386,48 @@ def _read_robot(table: _Table, step_length_s: float) -> DwaConfig:
 
 def _read_task(table: _Table) -> str:
     formula = table.get("formula", str, SIDEWALKS_ONLY)
+    declared = _declared_propositions(table)
     table.finish()
     try:
         parsed = parse(formula)
     except RcrError as error:
         raise ScenarioError(f"{table._where('formula')}: {error}") from None
-    if "goal" not in parsed.propositions:
+    if GOAL_PROPOSITION not in parsed.propositions:
         raise ScenarioError(f"{table._where('formula')} must mention the proposition 'goal'")
+    unknown = sorted(
+        name
+        for name in parsed.propositions
+        if name not in CLASS_PROPOSITIONS
+        and name != GOAL_PROPOSITION
+        and not REGION_NAME.fullmatch(name)
+        and name not in declared
+    )
+    if unknown:
+        raise ScenarioError(
+            f"{table._where('formula')} names {', '.join(map(repr, unknown))}, which no map "
+            f"or task defines; known: the classes {', '.join(CLASS_PROPOSITIONS)}, one region "
+            f"by name (crosswalk_9375), and {GOAL_PROPOSITION} (declare others in "
+            "task.propositions)"
+        )
     return formula
+
+
+def _declared_propositions(table: _Table) -> frozenset[str]:
+    """``task.propositions``: extra proposition names the formula may use. No region of the
+    map carries them, so they are false everywhere (see scenarios/README.md)."""
+    names = table.get("propositions", list, [])
+    for name in names:
+        if not isinstance(name, str):
+            raise ScenarioError(f"{table._where('propositions')} must be a list of names")
+        try:
+            valid = parse(name).propositions == frozenset({name})
+        except RcrError:
+            valid = False
+        if not valid:
+            raise ScenarioError(
+                f"{table._where('propositions')}: {name!r} is not a proposition name"
+            )
+    return frozenset(names)
 
 
 MANHATTAN_AXES = ("map", "streets")

@@ -14,12 +14,15 @@ from typing import IO
 from rcr_sumo.analysis.compare import kerb_wait_table, outcome_table, paired_comparison
 from rcr_sumo.analysis.load import LogSet, load_logs
 from rcr_sumo.analysis.tables import format_table, table1
+from rcr_sumo.commands.output_paths import check_output_folder
+from rcr_sumo.errors import InputError
 
 HELP = (
     "read episode logs: print the paper's Table 1 per map and method, how episodes ended and a "
     "paired comparison of the methods; write CSVs and plots"
 )
 CSV_TABLES = ("episodes", "steps", "relaxations")
+DEFAULT_REFERENCE = "reactive"  # compared with where the logs have it, silently skipped if not
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,13 +52,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--reference",
-        default="reactive",
+        default=None,
         metavar="METHOD",
-        help="the method the others are compared with, pair by pair (default: reactive)",
+        help="the method the others are compared with, pair by pair (default: reactive); "
+        "it must be one of the logs' methods",
     )
 
 
 def run(args: argparse.Namespace) -> int:
+    # before reading the logs, which can take minutes
+    if args.csv is not None:
+        check_output_folder(args.csv, "--csv")
+    if args.plots is not None:
+        check_output_folder(args.plots, "--plots")
     analyze(
         args.logs,
         over=args.over,
@@ -70,7 +79,7 @@ def analyze(
     paths,
     *,
     over: str = "all",
-    reference: str = "reactive",
+    reference: str | None = None,
     csv_dir: Path | None = None,
     plots_dir: Path | None = None,
     out: IO[str] | None = None,
@@ -79,7 +88,9 @@ def analyze(
     """Load, report problems on ``err``; print Table 1, the outcomes, the kerb waits and
     the paired comparison with ``reference`` on ``out``; write CSVs and plots.
 
-    Raises RecordingError (an RcrError) when no log at all is readable.
+    ``reference`` None compares with reactive where the logs have it. Raises RecordingError
+    (an RcrError) when no log at all is readable, InputError for a ``reference`` method
+    the logs do not have.
     """
     out = out if out is not None else sys.stdout
     err = err if err is not None else sys.stderr
@@ -87,6 +98,7 @@ def analyze(
     logs = load_logs(paths, steps=wants_steps)
     for problem in logs.problems:
         print(f"warning: {' '.join(problem.split())}", file=err)  # one line each
+    reference = _reference_method(logs, reference)
     table = table1(logs.episodes, over=over)
     complete = int(logs.episodes["complete"].sum())
     print(
@@ -123,6 +135,19 @@ def analyze(
             print(f"wrote {path}", file=out)
     out.flush()
     return logs
+
+
+def _reference_method(logs: LogSet, reference: str | None) -> str:
+    """The method to compare with: the one asked for, which the logs must have."""
+    if reference is None:
+        return DEFAULT_REFERENCE
+    methods = sorted({str(method) for method in logs.episodes["method"].dropna()})
+    if reference not in methods:
+        raise InputError(
+            f"--reference {reference}: no log of that method; the logs' methods are "
+            f"{', '.join(methods) or 'none'}"
+        )
+    return reference
 
 
 def write_csvs(logs: LogSet, table, folder: Path, extra: dict | None = None) -> list[Path]:

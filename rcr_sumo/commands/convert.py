@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from rcr_sumo.commands.output_paths import check_output_folder
 from rcr_sumo.errors import InputError
 
 HELP = (
@@ -43,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.grid == (args.input is not None):
         raise InputError("give either an INPUT file or --grid (not both, not neither)")
+    check_output_folder(args.output, "-o")
     if args.grid:
         if args.bbox is not None:
             raise InputError("--bbox does not apply to --grid; choose --grid-junctions instead")

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from rcr_sumo.commands.analyze import analyze
+from rcr_sumo.commands.output_paths import check_output_folder
 from rcr_sumo.errors import InputError
 from rcr_sumo.evaluation.batch import (
     DEFAULT_TIMEOUT_S,
@@ -89,6 +90,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--timeout must be positive, got {args.timeout}")
     scenario = load_scenario(args.scenario)
     output_dir = args.output if args.output is not None else scenario.output_dir
+    if args.output is not None:
+        check_output_folder(args.output, "--output")
+    else:
+        check_output_folder(scenario.output_dir, f"{scenario.path}: scenario.output")
     jobs = batch_jobs(
         scenario,
         methods,
@@ -97,6 +102,9 @@ def run(args: argparse.Namespace) -> int:
         first_episode=args.first_episode,
         pictures=args.pictures,
     )
+    # The map's checks (and the first episode's sampled endpoints) before any worker: a
+    # worker would stop the batch with the same error, after the others had started.
+    scenario.check_on_map(episodes=(args.first_episode,))
     todo, done = split_done(jobs)
     workers = args.workers or (None if args.scheduler else os.cpu_count() or 1)
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{workers} workers"

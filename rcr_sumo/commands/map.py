@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rcr_sumo.commands.output_paths import check_output_file
 from rcr_sumo.errors import InputError
 from rcr_sumo.maps.nets import resolve_net
 from rcr_sumo.maps.rasterise import cached_semantic_map, rasterise_net
@@ -49,11 +50,14 @@ def run(args: argparse.Namespace) -> int:
     if not args.resolution > 0:
         raise InputError(f"--resolution must be positive, got {args.resolution}")
     net_files = resolve_net(args.net)
+    output = args.output or Path(f"{net_files.name}.png")
+    check_output_file(output, "-o")
+    if args.save_map:
+        check_output_file(args.save_map, "--save-map")
     if args.no_cache:
         semantic = rasterise_net(net_files, args.resolution)
     else:
         semantic = cached_semantic_map(net_files, args.resolution)
-    output = args.output or Path(f"{net_files.name}.png")
     render_semantic_map(semantic, output, credit=read_credit(net_files.folder))
     if args.save_map:
         semantic.save(args.save_map)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rcr_sumo.commands.output_paths import check_output_folder
 from rcr_sumo.errors import InputError
 from rcr_sumo.evaluation.episode import (
     EpisodeOutcome,
@@ -58,7 +59,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.episode < 0:
         raise InputError(f"--episode must be zero or more, got {args.episode}")
-    load_scenario(args.scenario)  # a mistake in the file is reported here, before any start
+    # Every mistake in the file, its map or the output folder is reported here, before the
+    # worker starts (a worker's error would come back as a crash with a traceback).
+    scenario = load_scenario(args.scenario)
+    if args.output is not None:
+        check_output_folder(args.output, "--output")
+    else:
+        check_output_folder(scenario.output_dir, f"{scenario.path}: scenario.output")
+    scenario.check_on_map(episodes=(args.episode,))
     request = EpisodeRequest(
         scenario_path=str(args.scenario),
         episode=args.episode,

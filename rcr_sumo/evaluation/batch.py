@@ -251,6 +251,8 @@ def _dask_outcome(future, job: BatchJob) -> EpisodeOutcome:
     """The task's outcome; a task Dask itself lost (its worker died) is a crashed episode."""
     try:
         return future.result()
+    except RcrError:
+        raise  # a user's mistake, raised in the task: the batch's error, not a crash
     except Exception as error:  # noqa: BLE001 - any task failure is that episode's failure
         request = job.request
         return EpisodeOutcome(

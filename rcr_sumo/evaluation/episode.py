@@ -428,8 +428,14 @@ class _EpisodeLoop:
 def run_episode_isolated(
     request: EpisodeRequest, timeout_s: float = 3600.0, progress: bool = False
 ) -> EpisodeOutcome:
-    """Run one episode in a worker process; a crash there is a failed episode, not an error."""
+    """Run one episode in a worker process; a crash there is a failed episode, not an error.
+
+    A user's mistake the worker found (an RcrError) is raised here, as it was there: it is
+    no crash, and running it again would only repeat it.
+    """
     result = run_in_worker(_run_in_worker, request, progress, timeout_s=timeout_s)
+    if result.ok and isinstance(result.value, RcrError):
+        raise result.value
     if result.ok:
         return result.value
     scenario_name = Path(request.scenario_path).stem
@@ -453,6 +459,8 @@ def run_episode_retrying(
 ) -> EpisodeOutcome:
     """:func:`run_episode_isolated`, run again up to ``retries`` times if its worker died.
 
+    A user's error (RcrError) is raised at once, never retried.
+
     libsumo occasionally segfaults in a run that repeats cleanly (seen in batches of two
     parallel workers); a batch should not lose the episode to that. A crash that repeats is
     recorded as the failed episode it is, with every failure in its reason.
@@ -471,8 +479,13 @@ def run_episode_retrying(
     return outcome
 
 
-def _run_in_worker(request: EpisodeRequest, progress: bool) -> EpisodeOutcome:
-    return run_episode(request, print_progress if progress else None)
+def _run_in_worker(request: EpisodeRequest, progress: bool) -> EpisodeOutcome | RcrError:
+    # An RcrError comes back as a value, not as a failure: the parent re-raises it (one
+    # line, exit 2) instead of reporting a crashed worker with a traceback.
+    try:
+        return run_episode(request, print_progress if progress else None)
+    except RcrError as error:
+        return error
 
 
 def print_progress(time_s: float, to_goal_m: float, relaxations: int, final: str) -> None:

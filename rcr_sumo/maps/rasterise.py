@@ -120,7 +120,11 @@ def read_net(net_path: Path):
     try:
         return sumolib.net.readNet(str(net_path), withInternal=True)
     except Exception as error:  # sumolib raises whatever its XML parser raises
-        raise MapError(f"cannot read SUMO net {net_path}: {error}") from None
+        # sumolib reads attributes as dict look-ups: a KeyError is an attribute it missed
+        detail = str(error) or type(error).__name__
+        if isinstance(error, KeyError):
+            detail = f"missing XML attribute {error}"
+        raise MapError(f"cannot read SUMO net {net_path}: {detail}") from None
 
 
 def net_elements(net) -> Iterator[MapElement]:

@@ -145,11 +145,17 @@ def read_word_vectors(path: str | Path, wanted: set[str]) -> dict[str, np.ndarra
                     continue
                 rows += 1
                 length = len(parts) - 1
+                if length == 0:
+                    raise InputError(
+                        f"{path}:{number}: row has a word and no numbers "
+                        "(expected 'word x1 x2 ...', space-separated)"
+                    )
                 if dimension is None:
                     dimension = length
-                if length != dimension or length == 0:
+                if length != dimension:
+                    source = "like the rows before" if rows > 1 else "as the header says"
                     raise InputError(
-                        f"{path}:{number}: row has {length} numbers, expected {dimension}"
+                        f"{path}:{number}: row has {length} numbers, expected {dimension} {source}"
                     )
                 word = _bare_word(parts[0])
                 if word is not None and word in wanted and word not in vectors:

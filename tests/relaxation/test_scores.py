@@ -142,7 +142,11 @@ def test_numberbatch_skips_other_languages_and_header_is_optional(tmp_path):
     ("content", "message"),
     [
         ("", "is empty"),
-        ("/c/en/road 0 1\n/c/en/sidewalk 1 0 0\n", "row has 3 numbers, expected 2"),
+        ("/c/en/road 0 1\n/c/en/sidewalk 1 0 0\n", "row has 3 numbers, expected 2 like the rows"),
+        ("2 3\n/c/en/road 0 1\n", "row has 2 numbers, expected 3 as the header says"),
+        # a word alone (or a tab-separated row) once read as "row has 0 numbers, expected 0"
+        ("/c/en/road\n/c/en/sidewalk 1 0 0\n", "bad.txt:1: row has a word and no numbers"),
+        ("/c/en/road\t0\t1\n", "bad.txt:1: row has a word and no numbers"),
         ("/c/en/road 0 1 0\n/c/en/sidewalk 1 0 x\n", "not a row of numbers"),
         ("/c/en/road 0 1 0\n/c/en/grass 1 0 0\n", "no vector for 'sidewalk'"),
         ("/c/en/road 0 1 0\n/c/en/sidewalk 1 0 0\n", "no word vector for label 'grass'"),
