@@ -108,10 +108,10 @@ class Scenario:
             if label is Label.UNKNOWN:
                 xmin, ymin, xmax, ymax = semantic.bounds_m
                 inside = xmin <= xy[0] <= xmax and ymin <= xy[1] <= ymax
+                where = "on no mapped ground (no lane or polygon)" if inside else "off the map"
                 raise ScenarioError(
-                    f"{self.path}: {key} = {list(xy)} is "
-                    + ("on no mapped ground (a void in the net)" if inside else "off the map")
-                    + f" (x {xmin:.0f}..{xmax:.0f}, y {ymin:.0f}..{ymax:.0f})"
+                    f"{self.path}: {key} = {list(xy)} is {where} "
+                    f"(x {xmin:.0f}..{xmax:.0f}, y {ymin:.0f}..{ymax:.0f})"
                 )
             if label is Label.BUILDING:
                 raise ScenarioError(f"{self.path}: {key} = {list(xy)} is inside a building")
