@@ -85,6 +85,23 @@ def test_a_good_scenario_loads_with_defaults(tmp_path):
         ),
         (("[relaxation]", "[relaxation]\nmanhattan_axes = true"), r"manhattan_axes must be str"),
         (("[relaxation]", "[relaxation]\nmanhattan_axes = inf"), r"manhattan_axes must be fin"),
+        # once "known keys here: none": the table's keys are all looked up now
+        (("[robot]", "[robot]\nfoo = 1"), r"robot\.foo: unknown key \(known keys here: .*max_spe"),
+        (("start_xy_m = [10.0, 10.0]", "start_xy_m = [nan, 10.0]"), r"must be finite numbers"),
+        # a misspelt or invented proposition is true nowhere: G !raod forbade nothing
+        (
+            ("[relaxation]", '[task]\nformula = "F goal & G(!raod & !lava)"\n[relaxation]'),
+            r"task\.formula names 'lava', 'raod', which no map or task defines; known: the "
+            r"classes unknown, sidewalk, crosswalk, road, grass, building, .*task\.propositions",
+        ),
+        (
+            ("[relaxation]", '[task]\npropositions = ["F lava"]\n[relaxation]'),
+            r"task\.propositions: 'F lava' is not a proposition name",
+        ),
+        (
+            ("[relaxation]", "[task]\npropositions = [1]\n[relaxation]"),
+            r"task\.propositions must be a list of names",
+        ),
     ],
 )
 def test_mistakes_name_the_file_and_key(tmp_path, change, message):
@@ -94,6 +111,30 @@ def test_mistakes_name_the_file_and_key(tmp_path, change, message):
     with pytest.raises(ScenarioError, match=message) as info:
         load_scenario(path)
     assert str(path.resolve()) in str(info.value) or str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "formula", ["F goal & G !crosswalk_9375", "F goal & G !road_12_1", "F goal & G !lava"]
+)
+def test_task_names_regions_and_declared_propositions(tmp_path, formula):
+    text = GOOD.replace("[relaxation]", f'[task]\nformula = "{formula}"\n'
+                        'propositions = ["lava"]\n[relaxation]')
+    assert load_scenario(_write(tmp_path, text)).task == formula
+
+
+def test_a_start_the_task_forbids_is_refused_on_the_map(tmp_path):
+    semantic = _tiny_map()  # road at x >= 30
+    on_road = GOOD.replace("start_xy_m = [10.0, 10.0]", "start_xy_m = [35.0, 10.0]")
+    on_road = on_road.replace("goal_xy_m = [90.0, 10.0]", "goal_xy_m = [5.0, 30.0]")
+    with pytest.raises(ScenarioError, match=r"\[35.0, 10.0\] is on road, which task\.formula"):
+        load_scenario(_write(tmp_path, on_road), semantic)
+    allowed = on_road.replace("[relaxation]", '[task]\nformula = "F goal & G !grass"\n[relaxation]')
+    load_scenario(_write(tmp_path, allowed), semantic)  # the road is allowed: no error
+    sampled = GOOD.replace(
+        "start_xy_m = [10.0, 10.0]\ngoal_xy_m = [90.0, 10.0]", "[agent.sample]\nseed = 5"
+    ).replace("[relaxation]", '[task]\nformula = "F goal & G !sidewalk"\n[relaxation]')
+    with pytest.raises(ScenarioError, match=r"agent\.sample starts the agent on a sidewalk"):
+        load_scenario(_write(tmp_path, sampled), semantic)
 
 
 def test_unknown_net_and_missing_file(tmp_path):
