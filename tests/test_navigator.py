@@ -12,10 +12,10 @@ from rcr_sumo.errors import PlanningError
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig, PlanContext
-from rcr_sumo.planning.crossing import CrossingConfig
+from rcr_sumo.planning.crossing import CrossingConfig, box_distance_m
 from rcr_sumo.regions.growing import split_instances
 from rcr_sumo.sim.interface import Pose
-from rcr_sumo.sim.kinematic import KinematicWorld, ScriptedMover, ScriptedSignal
+from rcr_sumo.sim.kinematic import KinematicWorld, PathMover, ScriptedMover, ScriptedSignal
 from rcr_sumo.sim.perception import SensorConfig
 from tests.conftest import shipped_net_files
 from tests.sim.towns import open_field, street_town
@@ -429,3 +429,44 @@ def test_a_wall_seen_across_the_path_replans_within_the_far_interval():
     # interval (from the last plan), not only at the periodic replan
     assert seen_s is not None and replans_after_s
     assert replans_after_s[0] <= SENSED_15_M.far_replan_interval_s + 0.15
+
+
+# A car on a side street from the south at x = 38 that sets off at 6 s, turns left onto the
+# road at y = 21 and drives west over the crosswalk (x 28-32) while the agent would be on
+# it: its heading points past the crosswalk until it turns, so only its route tells.
+TURNING_PATH = ((38.0, -20.0), (38.0, 18.0), (36.5, 20.5), (34.0, 21.0), (-40.0, 21.0))
+
+
+class _NoRoutesWorld(KinematicWorld):
+    """A world that tells no routes: its vehicles are predicted along straight lines."""
+
+    vehicle_routes = None
+
+
+def _turning_car():
+    return PathMover("turner", TURNING_PATH, speed_mps=8.0, start_s=6.0)
+
+
+def _min_box_clearance_m(world, mover):
+    return min(
+        box_distance_m(mover.at(step * world.config.dt_s), np.array([[pose.x_m, pose.y_m]]))
+        for step, pose in enumerate(world.trace)
+    )
+
+
+def test_a_car_turning_into_the_crosswalk_makes_the_agent_wait():
+    car = _turning_car()
+    world, steps = _cross(movers=[car])
+    assert steps[-1][0].status is NavigationStatus.REACHED
+    assert any(report.waiting == "vehicle approaching" for report, _, _ in steps)
+    (entry,) = _entries(steps)
+    assert car.at(steps[entry][0].time_s).x_m < 28.0  # it had passed when the agent stepped on
+    assert world.collisions == []
+    assert _min_box_clearance_m(world, car) > FULL.crossing.clearance_m
+
+
+def test_predicted_along_a_straight_line_the_turning_car_is_missed():
+    car = _turning_car()
+    world, steps = _cross(movers=[car], world_type=_NoRoutesWorld)
+    assert not any(report.waiting for report, _, _ in steps)
+    assert world.collisions

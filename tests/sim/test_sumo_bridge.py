@@ -16,7 +16,7 @@ import libsumo
 import numpy as np
 import pytest
 import sumolib
-from shapely.geometry import LineString
+from shapely.geometry import LineString, Point
 
 from rcr_sumo.errors import SimulationError
 from rcr_sumo.maps.semantic_map import SemanticMap
@@ -709,3 +709,44 @@ def test_a_car_stops_for_the_agent_inside_a_junction(cache_dir, tmp_path):
     assert lane.startswith(":B1_") and lane in StreetGeometry.from_net(GRID_NET).road_lane_ids
     assert min_speed < 0.1 and front_y < 100.0 - 0.3
     assert gap > 0.5
+
+
+def test_vehicle_routes_follow_the_lanes_a_car_takes_through_the_junction(cache_dir, tmp_path):
+    # car0 drives north on B0B1 (x in [100, 103.2]) and turns right into B1C1 (y in
+    # [96.8, 100]): its route passes the junction's inside, where a heading-only guess misses
+    routes = tmp_path / "turn.rou.xml"
+    routes.write_text(
+        '<routes>\n  <vType id="car" vClass="passenger"/>\n'
+        '  <route id="right" edges="B0B1 B1C1"/>\n'
+        '  <vehicle id="car0" type="car" route="right" depart="1" departSpeed="max"/>\n'
+        "</routes>\n"
+    )
+    with _world(TrafficFiles(route_paths=(routes,)), Pose(104.2, 20.0, 0.0), cache_dir) as world:
+        route = None
+        for _ in range(40):
+            world.apply_command(0.0, 0.0)
+            world.step()
+        front = libsumo.vehicle.getPosition("car0")
+        route = world.vehicle_routes(["car0", "no-such-car"], 8.0)
+        assert set(route) == {"car0"}
+        route = route["car0"]
+        assert libsumo.vehicle.getLaneID("car0") == "B0B1_1"
+        assert np.allclose(route.path_xy_m[0], front, atol=1e-6)
+        assert route.speed_mps == pytest.approx(libsumo.vehicle.getSpeed("car0"))
+        assert route.max_accel_mps2 == libsumo.vehicle.getAccel("car0")
+        assert route.max_speed_mps >= route.speed_mps
+        path = LineString(route.path_xy_m)
+        assert path.length >= min(route.max_speed_mps * 8.0, 90.0)
+        # into the junction northwards, out of it eastwards on B1C1's road lane
+        assert path.distance(Point(101.6, 90.0)) < 0.1
+        assert path.distance(Point(150.0, 98.4)) < 0.1
+        assert path.distance(Point(101.6, 110.0)) > 5.0  # not straight on
+        for step in range(60):  # on the junction's internal lane the rest of the turn remains
+            world.apply_command(0.0, 0.0)
+            world.step()
+            if libsumo.vehicle.getLaneID("car0").startswith(":"):
+                inside = LineString(world.vehicle_routes(["car0"], 8.0)["car0"].path_xy_m)
+                assert inside.distance(Point(150.0, 98.4)) < 0.1
+                break
+        else:
+            raise AssertionError("car0 never drove through the junction")

@@ -1,0 +1,149 @@
+"""Vehicles predicted along their routes: motion bounds against integration, conflicts
+against geometry, and the guard's rules for turning, held and yielding vehicles."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rcr_sumo.planning.crossing import (
+    CrossingConfig,
+    box_distance_m,
+    straight_line_conflict,
+    vehicle_conflict,
+)
+from rcr_sumo.planning.vehicle_prediction import (
+    can_stop_before,
+    earliest_arrival_s,
+    earliest_close_s,
+    fastest_state,
+    first_close_m,
+)
+from rcr_sumo.sim.interface import MovingObstacle, VehicleRoute
+
+CONFIG = CrossingConfig()
+# The agent's line across a street running along x at y in [18, 24], at x = 30.
+LINE = np.stack([np.full(25, 30.0), np.linspace(18.0, 24.0, 25)], axis=1)
+
+
+def _integrated_arrival_s(distance_m, speed_mps, top_mps, accel_mps2, dt_s=1e-4):
+    """Full acceleration up to the top speed, integrated in small steps."""
+    s, v, t = 0.0, speed_mps, 0.0
+    top_mps = max(top_mps, speed_mps)
+    while s < distance_m and t < 1e3:
+        v_next = min(top_mps, v + accel_mps2 * dt_s)
+        s += 0.5 * (v + v_next) * dt_s
+        v, t = v_next, t + dt_s
+    return t
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    distance_m=st.floats(0.0, 80.0),
+    speed_mps=st.floats(0.0, 15.0),
+    top_mps=st.floats(1.0, 15.0),
+    accel_mps2=st.floats(0.5, 4.0),
+)
+def test_earliest_arrival_matches_integrated_full_acceleration(
+    distance_m, speed_mps, top_mps, accel_mps2
+):
+    exact = earliest_arrival_s(distance_m, speed_mps, top_mps, accel_mps2)
+    assert exact == pytest.approx(
+        _integrated_arrival_s(distance_m, speed_mps, top_mps, accel_mps2), abs=2e-3
+    )
+
+
+def _route(path, speed_mps=10.0, **fields):
+    defaults = dict(max_speed_mps=14.0, max_accel_mps2=2.6, length_m=5.0, width_m=1.8)
+    defaults.update(fields)
+    return VehicleRoute("car", np.array(path, float), speed_mps, **defaults)
+
+
+@settings(max_examples=40, deadline=None)
+@given(after_s=st.floats(0.0, 20.0), speed_mps=st.floats(0.0, 14.0))
+def test_fastest_state_is_where_the_earliest_arrival_arrives(after_s, speed_mps):
+    route = _route([(0, 0), (500, 0)], speed_mps)
+    distance_m, _speed = fastest_state(route, after_s)
+    assert earliest_arrival_s(
+        distance_m, speed_mps, route.max_speed_mps, route.max_accel_mps2
+    ) == pytest.approx(after_s, abs=1e-6)
+
+
+def test_first_close_point_is_where_the_path_comes_within_reach_of_the_line():
+    west = _route([(60.0, 21.0), (0.0, 21.0)])  # along the road, over the crossing
+    assert first_close_m(LINE, west, 2.0, 0.25) == pytest.approx(60.0 - 32.0, abs=0.25)
+    parallel = _route([(60.0, 40.0), (0.0, 40.0)])  # a street 16 m away
+    assert first_close_m(LINE, parallel, 2.0, 0.25) is None
+
+
+def test_a_red_light_delays_arrival_beyond_its_stop_line_only():
+    route = _route([(60.0, 21.0), (0.0, 21.0)], speed_mps=0.0, stop_at_m=20.0, red_for_s=30.0)
+    assert earliest_close_s(route, 10.0) == pytest.approx(earliest_arrival_s(10.0, 0, 14, 2.6))
+    assert earliest_close_s(route, 28.0) == 30.0
+
+
+def test_a_vehicle_can_stop_before_the_agent_only_with_room_to_brake():
+    # 10 m/s, 4.5 m/s2: 0.5 s reaction (5 m) plus 11.1 m of braking plus the 2 m margin
+    far = _route([(0, 0), (100, 0)], speed_mps=10.0, max_speed_mps=10.0)
+    assert can_stop_before(far, 18.2, 0.0, 0.5, 2.0)
+    assert not can_stop_before(far, 18.0, 0.0, 0.5, 2.0)
+    # seen a second later it has driven 10 m further
+    assert not can_stop_before(far, 25.0, 1.0, 0.5, 2.0)
+
+
+def _car_box(x_m, y_m, heading_rad, speed_mps):
+    return MovingObstacle(
+        "car", x_m, y_m, speed_mps * math.cos(heading_rad), speed_mps * math.sin(heading_rad),
+        heading_rad=heading_rad, length_m=5.0, width_m=1.8,
+    )
+
+
+def test_box_distance_is_the_distance_to_the_rectangle():
+    car = _car_box(0.0, 0.0, 0.0, 0.0)  # x in [-2.5, 2.5], y in [-0.9, 0.9]
+    points = np.array([[4.0, 0.0], [0.0, 2.0], [3.5, 1.9], [1.0, 0.5]])
+    assert box_distance_m(car, points[:1]) == pytest.approx(1.5)
+    assert box_distance_m(car, points[1:2]) == pytest.approx(1.1)
+    assert box_distance_m(car, points[2:3]) == pytest.approx(math.hypot(1.0, 1.0))
+    assert box_distance_m(car, points) == 0.0
+
+
+# A car on a side street east of the crossing, driving north at x = 38, 25 m before the
+# road: straight ahead it passes the crossing 8 m away; its route turns left (west) over it.
+TURNING = [(38.0, -4.0), (38.0, 18.0), (36.5, 20.5), (34.0, 21.0), (-40.0, 21.0)]
+
+
+def test_a_turning_car_conflicts_along_its_route_and_not_along_its_heading():
+    car = _car_box(38.0, -6.5, math.pi / 2, 10.0)
+    horizon_s = 8.0
+    assert straight_line_conflict(LINE, [car], horizon_s, CONFIG) is None
+    routes = {"car": _route(TURNING, 10.0)}
+    assert vehicle_conflict(LINE, [car], horizon_s, CONFIG, routes) is car
+    # a car whose route carries it straight on, past the crossing, is no conflict
+    straight = {"car": _route([(38.0, -4.0), (38.0, 100.0)], 10.0)}
+    assert vehicle_conflict(LINE, [car], horizon_s, CONFIG, straight) is None
+
+
+def test_a_car_held_at_its_red_light_beside_the_crosswalk_is_no_conflict():
+    # stopped with its front 1.5 m before the line, its light red for the next 40 s
+    car = _car_box(31.5 + 2.5, 21.0, math.pi, 0.0)
+    path = [(31.5, 21.0), (-40.0, 21.0)]
+    held = {"car": _route(path, 0.0, stop_at_m=0.0, red_for_s=40.0)}
+    assert vehicle_conflict(LINE, [car], 12.0, CONFIG, held) is None
+    # ... unless the red ends before the agent is across, or it has none
+    ending = {"car": _route(path, 0.0, stop_at_m=0.0, red_for_s=5.0)}
+    assert vehicle_conflict(LINE, [car], 12.0, CONFIG, ending) is car
+    assert vehicle_conflict(LINE, [car], 12.0, CONFIG, {"car": _route(path, 0.0)}) is car
+
+
+def test_on_a_crosswalk_a_car_that_can_stop_in_comfort_is_no_conflict():
+    route = _route([(80.0, 21.0), (-40.0, 21.0)], 8.0, max_speed_mps=8.0)  # 48 m away
+    car = _car_box(82.5, 21.0, math.pi, 8.0)
+    assert vehicle_conflict(LINE, [car], 12.0, CONFIG, {"car": route}) is car
+    assert vehicle_conflict(LINE, [car], 12.0, CONFIG, {"car": route}, seen_from_m=1.0) is None
+    near = _route([(45.0, 21.0), (-40.0, 21.0)], 8.0, max_speed_mps=8.0)  # 13 m away
+    close_car = _car_box(47.5, 21.0, math.pi, 8.0)
+    assert vehicle_conflict(LINE, [close_car], 12.0, CONFIG, {"car": near}, 1.0) is close_car
