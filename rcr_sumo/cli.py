@@ -3,6 +3,12 @@
 Each subcommand lives in ``rcr_sumo/commands/<name>.py`` and offers ``HELP``,
 ``add_arguments(parser)`` and ``run(args) -> int``. A user's mistake arrives here as an
 ``RcrError`` and leaves as one line on stderr and exit code 2; never a traceback.
+
+Building the parser imports every command module, so those modules import only what their
+``HELP`` and ``add_arguments`` need at the top (argparse, constants); the work (SUMO,
+pandas, scipy, matplotlib: seconds of imports) is imported inside ``run``, after parsing.
+``--version``, ``--help`` and ``ltl2ba`` stay well under a second (BENCHMARKS.md), and a
+test checks that building the parser imports none of those.
 """
 
 from __future__ import annotations
@@ -15,8 +21,7 @@ from collections.abc import Sequence
 from rcr_sumo import __version__
 from rcr_sumo.errors import RcrError
 
-# Subcommand name -> module in rcr_sumo.commands (imported only when chosen, so that
-# `rcr-sumo ltl2ba` does not pay for importing SUMO or matplotlib).
+# Subcommand name -> module in rcr_sumo.commands.
 COMMANDS = {
     "convert": "convert",
     "map": "map",

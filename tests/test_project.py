@@ -26,6 +26,7 @@ FLOORS = {
     "scenario": 5,
     "evaluation": 6,
     "cli": 7,
+    "__main__": 8,  # python -m rcr_sumo: the CLI itself
     "commands": 7,
 }
 SUMO_BRIDGE = PACKAGE / "sim" / "sumo_bridge.py"

@@ -9,11 +9,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
-from rcr_sumo.analysis.compare import kerb_wait_table, outcome_table, paired_comparison
-from rcr_sumo.analysis.load import LogSet, load_logs
-from rcr_sumo.analysis.tables import format_table, table1
+if TYPE_CHECKING:  # pandas is imported when the command runs, not when the CLI is built
+    from rcr_sumo.analysis.load import LogSet
 
 HELP = (
     "read episode logs: print the paper's Table 1 per map and method, how episodes ended and a "
@@ -81,6 +80,10 @@ def analyze(
 
     Raises RecordingError (an RcrError) when no log at all is readable.
     """
+    from rcr_sumo.analysis.compare import kerb_wait_table, outcome_table, paired_comparison
+    from rcr_sumo.analysis.load import load_logs
+    from rcr_sumo.analysis.tables import format_table, table1
+
     out = out if out is not None else sys.stdout
     err = err if err is not None else sys.stderr
     wants_steps = plots_dir is not None or csv_dir is not None

@@ -15,16 +15,7 @@ from pathlib import Path
 
 from rcr_sumo.commands.analyze import analyze
 from rcr_sumo.errors import InputError
-from rcr_sumo.evaluation.batch import (
-    DEFAULT_TIMEOUT_S,
-    BatchProgress,
-    batch_jobs,
-    parse_methods,
-    run_dask,
-    run_local,
-    split_done,
-)
-from rcr_sumo.scenario import load_scenario
+from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S
 
 HELP = "run a batch of episodes (methods x episodes) in parallel, resumably; print Table 1"
 DEFAULT_METHODS = "reactive,full,zero,random"
@@ -81,6 +72,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here, not above: SUMO and scipy are seconds of imports the CLI's --help skips.
+    from rcr_sumo.evaluation.batch import (
+        BatchProgress,
+        batch_jobs,
+        parse_methods,
+        run_dask,
+        run_local,
+        split_done,
+    )
+    from rcr_sumo.scenario import load_scenario
+
     # Every mistake is reported here, before any episode starts.
     methods = parse_methods(args.methods)
     if args.workers is not None and args.workers < 1:

@@ -8,8 +8,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from rcr_sumo.ltl import to_buchi
-
 HELP = "translate an LTL formula to a state-based Büchi automaton (HOA v1 or Graphviz)"
 
 
@@ -23,6 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from rcr_sumo.ltl import to_buchi  # here: building the CLI parser stays cheap
+
     automaton = to_buchi(args.formula)  # LtlSyntaxError -> one line on stderr, exit 2
     sys.stdout.write(automaton.to_dot() if args.dot else automaton.to_hoa())
     return 0

@@ -6,9 +6,6 @@ import argparse
 from pathlib import Path
 
 from rcr_sumo.errors import InputError
-from rcr_sumo.maps.nets import resolve_net
-from rcr_sumo.maps.rasterise import cached_semantic_map, rasterise_net
-from rcr_sumo.maps.render import render_semantic_map
 
 HELP = "render the semantic map of a net (legend, scale bar) to a picture"
 
@@ -46,6 +43,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here so that building the CLI parser stays cheap.
+    from rcr_sumo.maps.nets import resolve_net
+    from rcr_sumo.maps.rasterise import cached_semantic_map, rasterise_net
+    from rcr_sumo.maps.render import render_semantic_map
+
     if not args.resolution > 0:
         raise InputError(f"--resolution must be positive, got {args.resolution}")
     net_files = resolve_net(args.net)

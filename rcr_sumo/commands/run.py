@@ -4,17 +4,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rcr_sumo.errors import InputError
-from rcr_sumo.evaluation.episode import (
-    EpisodeOutcome,
-    EpisodeRequest,
-    print_progress,
-    run_episode,
-    run_episode_isolated,
-)
 from rcr_sumo.relaxation.config import METHODS
-from rcr_sumo.scenario import load_scenario
+from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S
+
+if TYPE_CHECKING:  # SUMO is imported when the command runs, not when the CLI is built
+    from rcr_sumo.evaluation.episode import EpisodeOutcome
 
 HELP = "run one navigation episode of a scenario in SUMO traffic; print and draw the result"
 
@@ -49,13 +46,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--timeout",
         type=float,
-        default=3600.0,
+        default=DEFAULT_TIMEOUT_S,
         metavar="S",
-        help="wall-clock limit of the worker in seconds (default 3600)",
+        help=f"wall-clock limit of the worker in seconds (default {DEFAULT_TIMEOUT_S:g})",
     )
 
 
 def run(args: argparse.Namespace) -> int:
+    from rcr_sumo.evaluation.episode import (
+        EpisodeRequest,
+        print_progress,
+        run_episode,
+        run_episode_isolated,
+    )
+    from rcr_sumo.scenario import load_scenario
+
     if args.episode < 0:
         raise InputError(f"--episode must be zero or more, got {args.episode}")
     load_scenario(args.scenario)  # a mistake in the file is reported here, before any start

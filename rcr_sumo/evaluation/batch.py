@@ -34,8 +34,8 @@ from rcr_sumo.evaluation.episode import (
 from rcr_sumo.recording.reader import read_episode_log
 from rcr_sumo.relaxation.config import METHODS
 from rcr_sumo.scenario import Scenario
+from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S
 
-DEFAULT_TIMEOUT_S = 3600.0
 CONNECT_TIMEOUT_S = 20.0
 DASK_MISSING = (
     "the Dask scheduler needs dask.distributed, which is not installed: "

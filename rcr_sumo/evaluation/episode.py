@@ -36,7 +36,7 @@ from rcr_sumo.scenario import Scenario, load_scenario
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
 from rcr_sumo.sim.traffic import TrafficFiles, random_traffic
-from rcr_sumo.sim.worker import run_in_worker
+from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S, run_in_worker
 
 LABELS_MEASURED = ("road", "crosswalk", "grass", "sidewalk")
 NEAR_MISS_MARGIN_M = 1.0
@@ -426,7 +426,7 @@ class _EpisodeLoop:
 
 
 def run_episode_isolated(
-    request: EpisodeRequest, timeout_s: float = 3600.0, progress: bool = False
+    request: EpisodeRequest, timeout_s: float = DEFAULT_TIMEOUT_S, progress: bool = False
 ) -> EpisodeOutcome:
     """Run one episode in a worker process; a crash there is a failed episode, not an error."""
     result = run_in_worker(_run_in_worker, request, progress, timeout_s=timeout_s)
@@ -449,7 +449,7 @@ def run_episode_isolated(
 
 
 def run_episode_retrying(
-    request: EpisodeRequest, timeout_s: float = 3600.0, retries: int = 1
+    request: EpisodeRequest, timeout_s: float = DEFAULT_TIMEOUT_S, retries: int = 1
 ) -> EpisodeOutcome:
     """:func:`run_episode_isolated`, run again up to ``retries`` times if its worker died.
 

@@ -24,6 +24,7 @@ from typing import Any
 from rcr_sumo.errors import SimulationError
 
 START_METHODS = ("spawn", "forkserver")
+DEFAULT_TIMEOUT_S = 3600.0  # an episode's wall-clock limit, unless told otherwise
 _GRACE_S = 5.0  # for a worker that has sent its result to exit
 
 
@@ -42,7 +43,7 @@ class WorkerResult:
 def run_in_worker(
     function: Callable[..., Any],
     *args: Any,
-    timeout_s: float = 3600.0,
+    timeout_s: float = DEFAULT_TIMEOUT_S,
     start_method: str = "spawn",
     **kwargs: Any,
 ) -> WorkerResult:
