@@ -4,6 +4,9 @@
 ``complete`` False (and its ``incomplete_reason``), and every file that could not be used
 at all, every incomplete log, every duplicate and every mix of versions is a line in
 ``LogSet.problems`` naming the file. It raises only when nothing at all was readable.
+Where an episode's worker died, the crash note it left (``NAME.crash.json``, see
+``recording/crash_note.py``) gives the reason ("crashed: killed by SIGKILL"), also for an
+episode that died before its log began.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import pandas as pd
 
 from rcr_sumo.errors import RecordingError
 from rcr_sumo.recording import schemas
+from rcr_sumo.recording.crash_note import CRASH_NOTE_SUFFIX, read_crash_note
 from rcr_sumo.recording.mcap_log import DISTANCE_LABELS, PARTIAL_SUFFIX
 from rcr_sumo.recording.reader import EpisodeLog, read_episode_log
 
@@ -102,15 +106,28 @@ def find_logs(paths_or_folders: Iterable[str | Path] | str | Path) -> tuple[list
     for item in map(Path, paths_or_folders):
         if item.is_dir():
             found = sorted(p for p in item.rglob("*") if p.is_file() and _is_log_name(p))
-            if not found:
+            orphans = _crash_notes_without_log(item)
+            if not found and not orphans:
                 problems.append(f"{item}: no episode logs (*.mcap) in this folder")
             files.extend(found)
+            problems.extend(orphans)
         elif item.is_file():
             files.append(item)
         else:
             problems.append(f"{item}: no such file or folder")
     unique = list(dict.fromkeys(p.resolve() for p in files))
     return unique, problems
+
+
+def _crash_notes_without_log(folder: Path) -> list[str]:
+    """A line per crash note in ``folder`` whose episode left no log at all (its worker died
+    before the recorder started): that episode would otherwise vanish from the analysis."""
+    lines = []
+    for note in sorted(folder.rglob("*" + CRASH_NOTE_SUFFIX)):
+        log = note.with_name(note.name.removesuffix(CRASH_NOTE_SUFFIX) + ".mcap")
+        if not (log.is_file() or log.with_name(log.name + PARTIAL_SUFFIX).is_file()):
+            lines.append(f"{note}: crashed before its log began: {read_crash_note(log)}")
+    return lines
 
 
 # --- rows -----------------------------------------------------------------------------------
@@ -330,7 +347,8 @@ def load_logs(paths_or_folders: Iterable[str | Path] | str | Path, *, steps: boo
         try:
             log = read_episode_log(path)
         except RecordingError as error:
-            problems.append(str(error))
+            crash = read_crash_note(path)
+            problems.append(f"{error}; crashed: {crash}" if crash else str(error))
             continue
         if not log.complete:
             problems.append(f"{path}: incomplete log: {log.incomplete_reason}")

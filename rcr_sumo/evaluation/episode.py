@@ -29,6 +29,7 @@ from rcr_sumo.maps.rasterise import cached_semantic_map, source_digest
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig, StepReport
 from rcr_sumo.planning.global_path import CostMapConfig
+from rcr_sumo.recording.crash_note import write_crash_note
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
 from rcr_sumo.regions.growing import split_instances
 from rcr_sumo.relaxation.policies import RelaxationPolicy
@@ -36,7 +37,7 @@ from rcr_sumo.scenario import Scenario, load_scenario
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
 from rcr_sumo.sim.traffic import TrafficFiles, random_traffic
-from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S, run_in_worker
+from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S, WorkerResult, run_in_worker
 
 LABELS_MEASURED = ("road", "crosswalk", "grass", "sidewalk")
 NEAR_MISS_MARGIN_M = 1.0
@@ -131,6 +132,23 @@ def cached_instances(net_files: NetFiles, semantic: SemanticMap) -> SemanticMap:
     return instances
 
 
+def _output_dir(request: EpisodeRequest, scenario: Scenario) -> Path:
+    return Path(request.output_dir) if request.output_dir else scenario.output_dir
+
+
+def planned_log_path(request: EpisodeRequest) -> Path | None:
+    """Where :func:`run_episode` writes the request's log; None if it records none or its
+    scenario does not load (then no episode starts either)."""
+    if not request.record:
+        return None
+    try:
+        scenario = load_scenario(request.scenario_path)
+    except RcrError:
+        return None
+    ident = episode_id(scenario, request.method or scenario.relaxation.method, request.episode)
+    return _output_dir(request, scenario) / f"{ident}.mcap"
+
+
 def prepare_traffic(scenario: Scenario, output_dir: Path) -> TrafficFiles:
     if scenario.traffic.random is not None:
         return random_traffic(
@@ -147,7 +165,7 @@ def run_episode(
     scenario = load_scenario(request.scenario_path)
     method = request.method or scenario.relaxation.method
     relaxation = replace(scenario.relaxation, method=method)
-    output_dir = Path(request.output_dir) if request.output_dir else scenario.output_dir
+    output_dir = _output_dir(request, scenario)
     output_dir.mkdir(parents=True, exist_ok=True)
     ident = episode_id(scenario, method, request.episode)
 
@@ -432,6 +450,7 @@ def run_episode_isolated(
     result = run_in_worker(_run_in_worker, request, progress, timeout_s=timeout_s)
     if result.ok:
         return result.value
+    _note_crash(request, result)
     scenario_name = Path(request.scenario_path).stem
     method = request.method or "?"
     return EpisodeOutcome(
@@ -446,6 +465,25 @@ def run_episode_isolated(
         wall_s=result.wall_s,
         crashed=True,
     )
+
+
+def _note_crash(request: EpisodeRequest, result: WorkerResult) -> None:
+    """Say beside the episode's log why its worker failed, so that the analysis of the
+    folder can tell (the dead worker wrote nothing, and its log is cut off mid-write)."""
+    log_path = planned_log_path(request)
+    if log_path is None:
+        return
+    try:
+        write_crash_note(
+            log_path,
+            result.cause or "the worker failed",
+            exit_code=result.exit_code,
+            failure=result.failure,
+            wall_s=round(result.wall_s, 2),
+            rcr_sumo_version=__version__,
+        )
+    except OSError:
+        pass  # no output folder yet (it died before making it): nothing to note beside
 
 
 def run_episode_retrying(

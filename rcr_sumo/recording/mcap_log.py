@@ -40,6 +40,7 @@ from rcr_sumo import __version__
 from rcr_sumo.errors import RecordingError
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.recording import schemas as S
+from rcr_sumo.recording.crash_note import remove_crash_note
 
 PARTIAL_SUFFIX = ".partial"
 DISTANCE_LABELS = ("road", "crosswalk", "grass", "sidewalk")
@@ -405,6 +406,7 @@ class EpisodeRecorder:
         compression_type = _compression(compression)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+            remove_crash_note(self.path)  # an earlier attempt's: this log replaces its log
             self._stream = open(self.partial_path, "wb")  # noqa: SIM115 - closed in close()
         except OSError as error:
             raise RecordingError(f"cannot write log {self.partial_path}: {error}") from None

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import struct
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from io import BytesIO
 from pathlib import Path
 from typing import IO, Any, NamedTuple
@@ -27,6 +27,7 @@ from mcap.stream_reader import StreamReader, get_chunk_data_stream
 
 from rcr_sumo.errors import RecordingError
 from rcr_sumo.recording import schemas as S
+from rcr_sumo.recording.crash_note import read_crash_note
 from rcr_sumo.recording.mcap_log import PARTIAL_SUFFIX
 
 # The topics an analysis needs; the Foxglove display topics are skipped unless asked for,
@@ -61,6 +62,8 @@ class EpisodeLog:
     closed: bool = False  # the footer was read: the writer finished the file
     damage: str | None = None  # where and why reading stopped early, if it did
     other: list[DecodedMessage] = field(default_factory=list)  # extra topics asked for
+    # why its worker died, from the crash note beside an incomplete log (crash_note.py)
+    crash: str | None = None
 
     @property
     def is_partial_file(self) -> bool:
@@ -79,11 +82,12 @@ class EpisodeLog:
     @property
     def incomplete_reason(self) -> str:
         """Why the log is incomplete ("" if it is complete)."""
-        reasons = []
+        reasons = [f"crashed: {self.crash}"] if self.crash else []
         if self.damage is not None:
             reasons.append(self.damage)
         elif not self.closed:
-            reasons.append("file ends without footer (the writer did not finish: a crash?)")
+            guess = "" if self.crash else " (the writer did not finish: a crash?)"
+            reasons.append(f"file ends without footer{guess}")
         elif self.is_partial_file:
             reasons.append("file still has its .partial name")
         if self.result is None:
@@ -275,7 +279,10 @@ def read_episode_log(path: str | Path, *, extra_topics: Iterable[str] = ()) -> E
         raise RecordingError(f"cannot read {path}: {error}") from None
     with stream:
         _check_magic(path, stream)
-        return _read(path, stream, wanted)
+        log = _read(path, stream, wanted)
+    if not log.complete:
+        log = replace(log, crash=read_crash_note(path))
+    return log
 
 
 def _read(path: Path, stream: IO[bytes], wanted: frozenset[str]) -> EpisodeLog:

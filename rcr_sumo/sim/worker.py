@@ -35,6 +35,7 @@ class WorkerResult:
     ok: bool
     value: Any = None
     failure: str | None = None
+    cause: str | None = None  # the failure in one line: "killed by SIGKILL", "ValueError: x"
     exit_code: int | None = None  # negative: killed by that signal
     wall_s: float = 0.0
     peak_rss_mib: float | None = None  # the worker's ru_maxrss, when it reported it
@@ -71,21 +72,24 @@ def run_in_worker(
     wall_s = time.perf_counter() - started
     if message is None:
         _stop(process)
-        return WorkerResult(False, failure=f"timeout: no result after {timeout_s:g} s "
-                            "(worker killed)", exit_code=process.exitcode, wall_s=wall_s)
+        cause = f"timeout: no result after {timeout_s:g} s (worker killed)"
+        return WorkerResult(False, failure=cause, cause=cause, exit_code=process.exitcode,
+                            wall_s=wall_s)
     process.join(_GRACE_S)
     if process.is_alive():
         _stop(process)
     if message == "eof":
         code = process.exitcode
-        return WorkerResult(False, failure=f"worker died: {_describe_exit(code)}",
+        cause = _describe_exit(code)
+        return WorkerResult(False, failure=f"worker died: {cause}", cause=cause,
                             exit_code=code, wall_s=wall_s)
     status, payload, peak_rss_mib = message
     if status == "ok":
         return WorkerResult(True, value=payload, exit_code=process.exitcode, wall_s=wall_s,
                             peak_rss_mib=peak_rss_mib)
-    return WorkerResult(False, failure=payload, exit_code=process.exitcode, wall_s=wall_s,
-                        peak_rss_mib=peak_rss_mib)
+    cause = payload.splitlines()[0] if payload else "the worker reported an empty failure"
+    return WorkerResult(False, failure=payload, cause=cause, exit_code=process.exitcode,
+                        wall_s=wall_s, peak_rss_mib=peak_rss_mib)
 
 
 def _receive(receiver, timeout_s: float):

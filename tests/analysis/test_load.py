@@ -6,6 +6,8 @@ import pytest
 
 from rcr_sumo.analysis.load import load_logs
 from rcr_sumo.errors import RcrError, RecordingError
+from rcr_sumo.recording.crash_note import write_crash_note
+from rcr_sumo.recording.mcap_log import EpisodeRecorder
 from tests.recording import logmaker
 from tests.recording.test_reader import write_foreign_mcap
 
@@ -138,3 +140,25 @@ def test_steps_can_be_left_out(tmp_path):
     _good_logs(tmp_path, 1)
     logs = load_logs(tmp_path / "ep0.mcap", steps=False)
     assert logs.steps.empty and len(logs.episodes) == 1
+
+
+def test_a_crashed_episode_is_reported_with_the_reason_its_note_gives(tmp_path):
+    _good_logs(tmp_path, n=1)
+    rec = EpisodeRecorder(
+        tmp_path / "cut", logmaker.SCENARIO, logmaker.episode_info("cut"), chunk_size_bytes=4096
+    )
+    logmaker.write_steps(rec, 100)  # and then the worker is killed: no close
+    write_crash_note(rec.partial_path, "killed by SIGKILL")
+    write_crash_note(tmp_path / "early.mcap", "exit code 1 before sending a result")  # no log
+    logs = load_logs(tmp_path)
+    row = logs.episodes.set_index("episode_id").loc["cut"]
+    assert not row["complete"] and row["incomplete_reason"].startswith("crashed: killed by SIGKILL")
+    assert any(
+        "cut.mcap.partial: incomplete log: crashed: killed by SIGKILL" in line
+        for line in logs.problems
+    ), logs.problems
+    assert any(
+        "early.crash.json: crashed before its log began: exit code 1" in line
+        for line in logs.problems
+    ), logs.problems
+    rec.close()

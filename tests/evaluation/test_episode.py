@@ -10,7 +10,13 @@ import time
 import numpy as np
 import pytest
 
-from rcr_sumo.evaluation.episode import EpisodeRequest, run_episode, run_episode_isolated
+from rcr_sumo.analysis.load import load_logs
+from rcr_sumo.evaluation.episode import (
+    EpisodeRequest,
+    planned_log_path,
+    run_episode,
+    run_episode_isolated,
+)
 from rcr_sumo.recording.reader import read_episode_log
 from tests.conftest import NETS_DIR
 
@@ -125,26 +131,36 @@ def _is_episode_worker(pid: str, parent_pid: int) -> bool:
     return int(fields[1]) == parent_pid and b"spawn_main" in command
 
 
-def _kill_the_worker_soon(parent_pid: int) -> None:
-    """Kill the episode's worker process a few seconds into its episode."""
-    deadline = time.time() + 60
+def _kill_the_worker_soon(parent_pid: int, partial_log) -> None:
+    """Kill the episode's worker process a second after its log was started."""
+    deadline = time.time() + 120
     while time.time() < deadline:
         for entry in os.listdir("/proc"):
             if entry.isdigit() and _is_episode_worker(entry, parent_pid):
-                time.sleep(3.0)  # let it get into the episode
+                while not partial_log.is_file() and time.time() < deadline:
+                    time.sleep(0.05)
+                time.sleep(1.0)  # let it get into the episode
                 os.kill(int(entry), signal.SIGKILL)
                 return
         time.sleep(0.05)
 
 
 def test_a_killed_worker_is_a_failed_episode_and_the_next_one_runs(tmp_path):
-    path = _scenario(tmp_path, "killed", ACROSS)
-    killer = threading.Thread(target=_kill_the_worker_soon, args=(os.getpid(),), daemon=True)
+    request = EpisodeRequest(_scenario(tmp_path, "killed", ACROSS), picture=False)
+    log_path = planned_log_path(request)
+    partial = log_path.with_name(log_path.name + ".partial")
+    killer = threading.Thread(
+        target=_kill_the_worker_soon, args=(os.getpid(), partial), daemon=True
+    )
     killer.start()
-    failed = run_episode_isolated(EpisodeRequest(path, picture=False))
+    failed = run_episode_isolated(request)
     killer.join()
     assert not failed.success and failed.crashed
     assert "SIGKILL" in failed.reason or "killed" in failed.reason
+    # The reason is on disk beside the cut-off log, where the analysis finds it.
+    assert partial.is_file() and not log_path.exists()
+    problems = load_logs(log_path.parent).problems
+    assert any("incomplete log: crashed: killed by SIGKILL" in line for line in problems), problems
     following = run_episode_isolated(
         EpisodeRequest(_scenario(tmp_path, "next", SAME_SIDE), picture=False)
     )

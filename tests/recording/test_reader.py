@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
 from rcr_sumo.errors import RecordingError
+from rcr_sumo.recording.crash_note import write_crash_note
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
 from rcr_sumo.recording.reader import read_episode_log, read_metadata
 from tests.recording import logmaker
@@ -136,3 +139,23 @@ def test_extra_topics_are_decoded_on_request(tmp_path):
     log = read_episode_log(path, extra_topics=["/agent/pose"])
     assert len(log.other) == 20 and log.other[0].schema_name == "foxglove.PoseInFrame"
     assert len(log.steps) == 20
+
+
+def test_a_crash_note_beside_a_partial_log_says_why_it_is_incomplete(tmp_path):
+    rec = EpisodeRecorder(
+        tmp_path / "ep", logmaker.SCENARIO, logmaker.episode_info(), chunk_size_bytes=4096
+    )
+    logmaker.write_steps(rec, 100)
+    # The worker was killed here; the process that waited for it leaves the note.
+    note = write_crash_note(rec.partial_path, "killed by SIGKILL", exit_code=-9)
+    assert note == tmp_path / "ep.crash.json"
+    assert json.loads(note.read_text())["exit_code"] == -9
+    log = read_episode_log(rec.partial_path)
+    assert log.crash == "killed by SIGKILL"
+    assert log.incomplete_reason.startswith("crashed: killed by SIGKILL; ")
+    # The next attempt of the episode starts a new log: the old note goes with the old log.
+    rec.close()
+    again = EpisodeRecorder(tmp_path / "ep", logmaker.SCENARIO, logmaker.episode_info())
+    assert not note.exists()
+    again.close()
+    assert read_episode_log(again.path).crash is None

@@ -78,6 +78,7 @@ def test_os_exit_is_a_failure():
 def test_an_exception_is_a_failure_with_its_message():
     result = run_in_worker(fail, timeout_s=60)
     assert not result.ok and result.failure.startswith("ValueError: bad episode")
+    assert result.cause.startswith("ValueError: bad episode") and "\n" not in result.cause
     assert "Traceback" in result.failure
     _then_a_normal_call_succeeds()
 
@@ -107,6 +108,7 @@ def test_a_worker_killed_from_outside_is_a_failure(tmp_path):
     result = run_in_worker(wait_for_kill, str(pid_file), timeout_s=60)
     killer.join()
     assert not result.ok and "SIGKILL" in result.failure
+    assert result.cause == "killed by SIGKILL"  # the one line a crash note keeps
     _then_a_normal_call_succeeds()
 
 
