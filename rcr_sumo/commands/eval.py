@@ -77,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
         BatchProgress,
         batch_jobs,
         parse_methods,
+        rough_estimate,
         run_dask,
         run_local,
         split_done,
@@ -110,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
     )
     crashed = 0
     if todo:
+        estimate = rough_estimate(len(todo), scenario.time_limit_s, workers)
+        print(f"eval {scenario.name}: {estimate}", file=sys.stderr, flush=True)
         progress = BatchProgress(len(todo))
         if args.scheduler:
             outcomes = run_dask(

@@ -267,6 +267,48 @@ def _dask_outcome(future, job: BatchJob) -> EpisodeOutcome:
 
 
 # --- progress -------------------------------------------------------------------------------
+# How long an episode takes, at most: its time limit at this wall per simulated second, plus
+# the start (process, imports, the map, the traffic). Downtown episodes that ran to a 300 s
+# limit took 15-17 s of loop wall alone, and the paper's rounds of 40 downtown episodes
+# (600 s limit) on 2 workers took 10-15 min (BENCHMARKS.md). Most episodes end before
+# their limit, so an estimate from these errs long (town10hd's rounds took half of it).
+WALL_PER_SIMULATED_S = 0.055
+EPISODE_START_S = 3.0
+
+
+def rough_episode_wall_s(time_limit_s: float) -> float:
+    return EPISODE_START_S + WALL_PER_SIMULATED_S * time_limit_s
+
+
+def rough_duration(seconds: float) -> str:
+    """``6400`` -> ``"1 h 47 min"``, ``720`` -> ``"12 min"``, ``40`` -> ``"40 s"``."""
+    if seconds < 90:
+        return f"{max(1, round(seconds))} s"
+    minutes = round(seconds / 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours} h {minutes:02d} min" if hours else f"{minutes} min"
+
+
+def rough_estimate(n_episodes: int, time_limit_s: float, workers: int | None) -> str:
+    """How long ``n_episodes`` take on ``workers`` (None: a cluster of unknown size), said
+    as the rough upper estimate it is."""
+    per_episode_s = rough_episode_wall_s(time_limit_s)
+    basis = (
+        f"its {time_limit_s:g} s time limit at {WALL_PER_SIMULATED_S:g} s of wall per simulated "
+        f"s, plus {EPISODE_START_S:g} s to start; less where episodes end early"
+    )
+    if workers is None:
+        return (
+            f"{n_episodes} episodes, roughly {rough_duration(per_episode_s)} per episode and "
+            f"worker ({basis})"
+        )
+    total_s = math.ceil(n_episodes / workers) * per_episode_s
+    return (
+        f"{n_episodes} episodes, roughly {rough_duration(total_s)} on {workers} workers "
+        f"(up to {rough_duration(per_episode_s)} an episode: {basis})"
+    )
+
+
 def _clock(seconds: float) -> str:
     if not math.isfinite(seconds):
         return "?"

@@ -514,12 +514,14 @@ def _run_in_worker(request: EpisodeRequest, progress: bool) -> EpisodeOutcome:
 
 
 def print_progress(time_s: float, to_goal_m: float, relaxations: int, final: str) -> None:
-    """A one-line progress report, rewritten in place on a terminal."""
+    """A one-line progress report on stderr (as eval's), rewritten in place on a terminal;
+    stdout keeps only the result table, for a pipe or a file."""
     import sys
 
     line = f"t = {time_s:6.1f} s   to goal {to_goal_m:6.1f} m   relaxations {relaxations}"
     if final:
         line += f"   -> {final}"
-    end = "\n" if final or not sys.stdout.isatty() else "\r"
-    if final or sys.stdout.isatty() or int(time_s) % 10 == 0:
-        print(line, end=end, flush=True)
+    terminal = sys.stderr.isatty()
+    end = "\n" if final or not terminal else "\r"
+    if final or terminal or int(time_s) % 10 == 0:
+        print(line, end=end, file=sys.stderr, flush=True)

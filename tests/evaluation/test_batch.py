@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import sys
@@ -16,6 +17,8 @@ from rcr_sumo.evaluation.batch import (
     batch_jobs,
     has_complete_log,
     parse_methods,
+    rough_duration,
+    rough_estimate,
     run_dask,
     run_local,
 )
@@ -149,8 +152,10 @@ def batch(tmp_path_factory):
     out_dir = folder / "logs"
     argv = ["eval", str(scenario), "--methods", METHODS, "--episodes", str(EPISODES)]
     argv += ["--workers", "2", "--output", str(out_dir)]
-    code = main(argv)
-    return {"scenario": scenario, "out": out_dir, "argv": argv, "code": code}
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        code = main(argv)
+    return {"scenario": scenario, "out": out_dir, "argv": argv, "code": code, "err": err.getvalue()}
 
 
 def _logs(out_dir):
@@ -166,6 +171,26 @@ def test_the_batch_writes_a_complete_log_per_method_and_episode(batch):
     ]
     assert all(read_episode_log(path).complete for path in _logs(batch["out"]))
     assert not list(batch["out"].glob("*.png"))  # pictures are off in batches
+
+
+@pytest.mark.sumo
+def test_the_batch_says_how_many_episodes_and_roughly_how_long_before_starting(batch):
+    lines = batch["err"].splitlines()
+    assert lines[0] == (
+        "eval tiny: 4 episodes (2 methods x 2), 0 already logged, 4 to run on 2 workers"
+    )
+    # 2 rounds of 2 episodes, each up to 3 s + 60 s x 0.055
+    assert lines[1].startswith("eval tiny: 4 episodes, roughly 13 s on 2 workers (up to 6 s")
+    assert lines[2].startswith("[1/4] ")  # then the progress
+
+
+def test_the_estimate_counts_rounds_of_workers_and_the_time_limit():
+    assert rough_estimate(400, 600, 2).startswith("400 episodes, roughly 2 h 00 min on 2 workers")
+    assert "roughly 72 s on 2 workers" in rough_estimate(3, 600, 2)  # 2 rounds of 36 s
+    assert "roughly 36 s per episode and worker" in rough_estimate(3, 600, None)
+    assert [rough_duration(s) for s in (0.2, 40, 89, 90, 3500, 3599, 6400)] == [
+        "1 s", "40 s", "89 s", "2 min", "58 min", "1 h 00 min", "1 h 47 min"
+    ]
 
 
 @pytest.mark.sumo
