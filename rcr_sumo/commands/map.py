@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # Imported here so that building the CLI parser stays cheap.
-    from rcr_sumo.maps.nets import resolve_net
+    from rcr_sumo.maps.nets import read_credit, resolve_net
     from rcr_sumo.maps.rasterise import cached_semantic_map, rasterise_net
     from rcr_sumo.maps.render import render_semantic_map
 
@@ -70,16 +70,3 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {output}")
     return 0
 
-
-def read_credit(folder: Path) -> str | None:
-    """The data credit of a net folder, from source/ATTRIBUTION (its ``Credit:`` line, else
-    its first line that is not the ``Source:`` line)."""
-    attribution = folder / "source" / "ATTRIBUTION"
-    if not attribution.is_file():
-        return None
-    lines = [line.strip() for line in attribution.read_text().splitlines() if line.strip()]
-    for line in lines:
-        if line.startswith("Credit:"):
-            return line.removeprefix("Credit:").strip()
-    others = [line for line in lines if not line.startswith("Source:")]
-    return others[0] if others else None

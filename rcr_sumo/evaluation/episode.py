@@ -24,7 +24,7 @@ import numpy as np
 from rcr_sumo import __version__
 from rcr_sumo.errors import RcrError
 from rcr_sumo.ltl import parse
-from rcr_sumo.maps.nets import NetFiles
+from rcr_sumo.maps.nets import NetFiles, read_credit
 from rcr_sumo.maps.rasterise import cached_semantic_map, source_digest
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig, StepReport
@@ -248,6 +248,7 @@ def run_episode(
             goal_xy,
             picture,
             title=f"{ident}: {outcome.reason}",
+            credit=read_credit(scenario.net.folder),
         )
         outcome = replace(outcome, picture_path=str(picture))
     return outcome

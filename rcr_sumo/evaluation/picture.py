@@ -1,4 +1,5 @@
-"""The picture of an episode: the map, the agent's trajectory, relaxed regions, close calls."""
+"""The picture of an episode: the map, the agent's trajectory, relaxed regions, close calls,
+with the legend of the map's labels and the map data's credit (as the map's own picture)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from rcr_sumo.maps.render import draw_scale_bar, draw_semantic_map
+from rcr_sumo.maps.render import (
+    draw_credit,
+    draw_scale_bar,
+    draw_semantic_map,
+    label_legend_handles,
+)
 from rcr_sumo.maps.semantic_map import SemanticMap
 
 TRAJECTORY_COLOUR = "#1f5fd1"
@@ -24,8 +30,10 @@ def draw_episode(
     goal_xy_m,
     output: str | Path,
     title: str = "",
+    credit: str | None = None,
 ) -> Path:
-    """Write a PNG of one episode, zoomed to where it happened."""
+    """Write a PNG of one episode, zoomed to where it happened; ``credit`` is the map data's
+    credit line (``maps.nets.read_credit``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -36,7 +44,7 @@ def draw_episode(
     close = np.asarray(close_calls_xy_m, dtype=float).reshape(-1, 2)
     fig, ax = plt.subplots(figsize=(9, 7))
     try:
-        draw_semantic_map(ax, semantic, scale_bar=False)
+        draw_semantic_map(ax, semantic, legend=False, scale_bar=False)  # one legend, below
         if len(relaxed):
             ax.scatter(
                 relaxed[:, 0],
@@ -65,11 +73,14 @@ def draw_episode(
         ax.set_xlim(low[0], high[0])
         ax.set_ylim(low[1], high[1])
         draw_scale_bar(ax, semantic.resolution_m)
-        handles, labels = ax.get_legend_handles_labels()
+        # One legend: the labels seen in the view, then what the episode drew on them.
+        handles = label_legend_handles(_labels_in_view(semantic, low, high))
+        handles += ax.get_legend_handles_labels()[0]
         ax.legend(
-            handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8
+            handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8
         )
         ax.set_title(title, fontsize=9)
+        draw_credit(fig, credit)
         fig.tight_layout()
         output = Path(output)
         output.parent.mkdir(parents=True, exist_ok=True)
@@ -79,3 +90,13 @@ def draw_episode(
     finally:
         plt.close(fig)
     return output
+
+
+def _labels_in_view(semantic: SemanticMap, low, high) -> np.ndarray:
+    """The label values of the cells between the view's corners (x/y metres)."""
+    rows, cols = semantic.shape
+    (row_low, row_high), (col_low, col_high) = (
+        np.clip(semantic.cell_of([low[0], high[0]], [low[1], high[1]])[i], 0, n - 1)
+        for i, n in ((0, rows), (1, cols))
+    )
+    return np.unique(semantic.labels[row_low : row_high + 1, col_low : col_high + 1])

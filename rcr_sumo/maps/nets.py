@@ -71,3 +71,17 @@ def _known_nets_hint(nets_dir: str | Path) -> str:
     if known:
         return f"give a net folder, a .net.xml file, or one of: {', '.join(known)}"
     return "give a net folder or a .net.xml file"
+
+
+def read_credit(folder: Path) -> str | None:
+    """The data credit of a net folder, from source/ATTRIBUTION (its ``Credit:`` line, else
+    its first line that is not the ``Source:`` line)."""
+    attribution = folder / "source" / "ATTRIBUTION"
+    if not attribution.is_file():
+        return None
+    lines = [line.strip() for line in attribution.read_text().splitlines() if line.strip()]
+    for line in lines:
+        if line.startswith("Credit:"):
+            return line.removeprefix("Credit:").strip()
+    others = [line for line in lines if not line.startswith("Source:")]
+    return others[0] if others else None

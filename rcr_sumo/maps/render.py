@@ -52,7 +52,6 @@ def nice_scale_length_m(width_m: float) -> float:
 def draw_semantic_map(ax, semantic: SemanticMap, *, legend: bool = True, scale_bar: bool = True):
     """Draw the labels on ``ax`` in SUMO's x/y metres (north up)."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
-    from matplotlib.patches import Patch
 
     colours = ListedColormap([LABEL_COLOURS[label] for label in Label])
     norm = BoundaryNorm(np.arange(len(Label) + 1) - 0.5, len(Label))
@@ -69,16 +68,26 @@ def draw_semantic_map(ax, semantic: SemanticMap, *, legend: bool = True, scale_b
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
     if legend:
-        present = np.unique(semantic.labels)
-        handles = [
-            Patch(
-                facecolor=LABEL_COLOURS[Label(v)], edgecolor="#333333", label=LABEL_NAMES[Label(v)]
-            )
-            for v in present
-        ]
+        handles = label_legend_handles(np.unique(semantic.labels))
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     if scale_bar:
         draw_scale_bar(ax, semantic.resolution_m)
+
+
+def label_legend_handles(label_values) -> list:
+    """Legend patches (colour and name) for these label values, in Label order."""
+    from matplotlib.patches import Patch
+
+    return [
+        Patch(facecolor=LABEL_COLOURS[Label(v)], edgecolor="#333333", label=LABEL_NAMES[Label(v)])
+        for v in sorted({int(v) for v in label_values})
+    ]
+
+
+def draw_credit(fig, credit: str | None) -> None:
+    """The map data's credit line in the figure's lower left corner (the licence asks for it)."""
+    if credit:
+        fig.text(0.01, 0.01, credit, fontsize=7, color="#555555")
 
 
 def draw_scale_bar(ax, min_thickness_m: float = 0.5) -> None:
@@ -129,8 +138,7 @@ def render_semantic_map(
             title
             or f"{semantic.metadata.get('net', 'semantic map')} ({semantic.resolution_m:g} m cells)"
         )
-        if credit:
-            fig.text(0.01, 0.01, credit, fontsize=7, color="#555555")
+        draw_credit(fig, credit)
         fig.tight_layout()
         output.parent.mkdir(parents=True, exist_ok=True)
         partial = output.with_name(f".{output.stem}.partial{output.suffix}")

@@ -237,7 +237,7 @@ def test_unknown_net_name_is_a_clear_error(tmp_path):
 
 def test_map_command_draws_a_picture_with_the_data_credit(tmp_path, capsys):
     from rcr_sumo.cli import main
-    from rcr_sumo.commands.map import read_credit
+    from rcr_sumo.maps.nets import read_credit
 
     assert (
         read_credit(shipped_net_files("downtown").folder) == "© OpenStreetMap contributors (ODbL)"
