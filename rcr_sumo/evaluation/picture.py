@@ -38,6 +38,7 @@ def draw_episode(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
 
     trace = np.asarray(trace_xy_m, dtype=float).reshape(-1, 2)
     relaxed = np.asarray(relaxed_cells_xy_m, dtype=float).reshape(-1, 2)
@@ -54,7 +55,6 @@ def draw_episode(
                 color=RELAXED_COLOUR,
                 alpha=0.35,
                 linewidths=0,
-                label="relaxed regions",
             )
         ax.plot(trace[:, 0], trace[:, 1], color=TRAJECTORY_COLOUR, lw=1.8, label="trajectory")
         if len(close):
@@ -75,6 +75,8 @@ def draw_episode(
         draw_scale_bar(ax, semantic.resolution_m)
         # One legend: the labels seen in the view, then what the episode drew on them.
         handles = label_legend_handles(_labels_in_view(semantic, low, high))
+        if len(relaxed):  # a patch: the cells' 2-point markers would not show in a legend
+            handles.append(Patch(color=RELAXED_COLOUR, alpha=0.6, label="relaxed regions"))
         handles += ax.get_legend_handles_labels()[0]
         ax.legend(
             handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8
