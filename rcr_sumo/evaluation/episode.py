@@ -24,11 +24,12 @@ import numpy as np
 from rcr_sumo import __version__
 from rcr_sumo.errors import RcrError
 from rcr_sumo.ltl import parse
-from rcr_sumo.maps.nets import NetFiles
+from rcr_sumo.maps.nets import NetFiles, read_credit
 from rcr_sumo.maps.rasterise import cached_semantic_map, source_digest
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig, StepReport
 from rcr_sumo.planning.global_path import CostMapConfig
+from rcr_sumo.recording.crash_note import write_crash_note
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
 from rcr_sumo.regions.growing import split_instances
 from rcr_sumo.relaxation.policies import RelaxationPolicy
@@ -36,7 +37,7 @@ from rcr_sumo.scenario import Scenario, load_scenario
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
 from rcr_sumo.sim.traffic import TrafficFiles, random_traffic
-from rcr_sumo.sim.worker import run_in_worker
+from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S, WorkerResult, run_in_worker
 
 LABELS_MEASURED = ("road", "crosswalk", "grass", "sidewalk")
 NEAR_MISS_MARGIN_M = 1.0
@@ -131,6 +132,23 @@ def cached_instances(net_files: NetFiles, semantic: SemanticMap) -> SemanticMap:
     return instances
 
 
+def _output_dir(request: EpisodeRequest, scenario: Scenario) -> Path:
+    return Path(request.output_dir) if request.output_dir else scenario.output_dir
+
+
+def planned_log_path(request: EpisodeRequest) -> Path | None:
+    """Where :func:`run_episode` writes the request's log; None if it records none or its
+    scenario does not load (then no episode starts either)."""
+    if not request.record:
+        return None
+    try:
+        scenario = load_scenario(request.scenario_path)
+    except RcrError:
+        return None
+    ident = episode_id(scenario, request.method or scenario.relaxation.method, request.episode)
+    return _output_dir(request, scenario) / f"{ident}.mcap"
+
+
 def prepare_traffic(scenario: Scenario, output_dir: Path) -> TrafficFiles:
     if scenario.traffic.random is not None:
         return random_traffic(
@@ -147,7 +165,7 @@ def run_episode(
     scenario = load_scenario(request.scenario_path)
     method = request.method or scenario.relaxation.method
     relaxation = replace(scenario.relaxation, method=method)
-    output_dir = Path(request.output_dir) if request.output_dir else scenario.output_dir
+    output_dir = _output_dir(request, scenario)
     output_dir.mkdir(parents=True, exist_ok=True)
     ident = episode_id(scenario, method, request.episode)
 
@@ -230,6 +248,7 @@ def run_episode(
             goal_xy,
             picture,
             title=f"{ident}: {outcome.reason}",
+            credit=read_credit(scenario.net.folder),
         )
         outcome = replace(outcome, picture_path=str(picture))
     return outcome
@@ -426,7 +445,7 @@ class _EpisodeLoop:
 
 
 def run_episode_isolated(
-    request: EpisodeRequest, timeout_s: float = 3600.0, progress: bool = False
+    request: EpisodeRequest, timeout_s: float = DEFAULT_TIMEOUT_S, progress: bool = False
 ) -> EpisodeOutcome:
     """Run one episode in a worker process; a crash there is a failed episode, not an error.
 
@@ -438,6 +457,7 @@ def run_episode_isolated(
         raise result.value
     if result.ok:
         return result.value
+    _note_crash(request, result)
     scenario_name = Path(request.scenario_path).stem
     method = request.method or "?"
     return EpisodeOutcome(
@@ -454,8 +474,27 @@ def run_episode_isolated(
     )
 
 
+def _note_crash(request: EpisodeRequest, result: WorkerResult) -> None:
+    """Say beside the episode's log why its worker failed, so that the analysis of the
+    folder can tell (the dead worker wrote nothing, and its log is cut off mid-write)."""
+    log_path = planned_log_path(request)
+    if log_path is None:
+        return
+    try:
+        write_crash_note(
+            log_path,
+            result.cause or "the worker failed",
+            exit_code=result.exit_code,
+            failure=result.failure,
+            wall_s=round(result.wall_s, 2),
+            rcr_sumo_version=__version__,
+        )
+    except OSError:
+        pass  # no output folder yet (it died before making it): nothing to note beside
+
+
 def run_episode_retrying(
-    request: EpisodeRequest, timeout_s: float = 3600.0, retries: int = 1
+    request: EpisodeRequest, timeout_s: float = DEFAULT_TIMEOUT_S, retries: int = 1
 ) -> EpisodeOutcome:
     """:func:`run_episode_isolated`, run again up to ``retries`` times if its worker died.
 
@@ -489,12 +528,14 @@ def _run_in_worker(request: EpisodeRequest, progress: bool) -> EpisodeOutcome | 
 
 
 def print_progress(time_s: float, to_goal_m: float, relaxations: int, final: str) -> None:
-    """A one-line progress report, rewritten in place on a terminal."""
+    """A one-line progress report on stderr (as eval's), rewritten in place on a terminal;
+    stdout keeps only the result table, for a pipe or a file."""
     import sys
 
     line = f"t = {time_s:6.1f} s   to goal {to_goal_m:6.1f} m   relaxations {relaxations}"
     if final:
         line += f"   -> {final}"
-    end = "\n" if final or not sys.stdout.isatty() else "\r"
-    if final or sys.stdout.isatty() or int(time_s) % 10 == 0:
-        print(line, end=end, flush=True)
+    terminal = sys.stderr.isatty()
+    end = "\n" if final or not terminal else "\r"
+    if final or terminal or int(time_s) % 10 == 0:
+        print(line, end=end, file=sys.stderr, flush=True)

@@ -1,7 +1,9 @@
-"""A pure-Python world: a unicycle agent and scripted constant-velocity movers.
+"""A pure-Python world: a unicycle agent and scripted movers.
 
 It stands in for SUMO in tests: exact kinematics, no traffic logic. Movers follow
-straight lines at constant velocity (or stand still); the world records every step where the
+straight lines at constant velocity (or stand still), or a polyline at constant speed
+(:class:`PathMover`, a car turning through a junction), and the world tells their routes as
+SUMO's does (``vehicle_routes``); the world records every step where the
 agent's circle overlapped a mover, and the label of the cell under the agent, so tests can
 check both safety and the task's constraints. Pedestrian lights are scripted boxes with a
 fixed green/red cycle (:class:`ScriptedSignal`).
@@ -12,9 +14,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from rcr_sumo.errors import SimulationError
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
-from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose, UnicycleAgent
+from rcr_sumo.sim.interface import (
+    MovingObstacle,
+    PedestrianSignal,
+    Pose,
+    UnicycleAgent,
+    VehicleRoute,
+)
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,89 @@ class ScriptedMover:
             length_m=self.length_m,
             width_m=self.width_m,
             radius_m=self.radius_m,
+        )
+
+    def route(self, time_s: float, horizon_s: float) -> VehicleRoute | None:
+        """Its straight line ahead over the horizon (a vehicle only: a box)."""
+        if self.length_m <= 0 or self.width_m <= 0:
+            return None
+        now = self.at(time_s)
+        speed = now.speed_mps
+        ux, uy = math.cos(now.heading_rad), math.sin(now.heading_rad)
+        front = (now.x_m + ux * self.length_m / 2, now.y_m + uy * self.length_m / 2)
+        ahead_m = speed * horizon_s
+        path = np.array([front, (front[0] + ux * ahead_m, front[1] + uy * ahead_m)])
+        return VehicleRoute(self.obstacle_id, path, speed, speed, 0.0, self.length_m, self.width_m)
+
+
+@dataclass
+class PathMover:
+    """A vehicle whose front bumper drives along ``path_xy_m`` at ``speed_mps`` from
+    ``start_s`` on (standing at the path's start before), its box behind the front along
+    the path; it stops at the path's end."""
+
+    obstacle_id: str
+    path_xy_m: tuple[tuple[float, float], ...]
+    speed_mps: float
+    length_m: float = 5.0
+    width_m: float = 1.8
+    start_s: float = 0.0
+    max_accel_mps2: float = 2.6
+
+    def __post_init__(self) -> None:
+        path = np.asarray(self.path_xy_m, float).reshape(-1, 2)
+        if len(path) < 2 or not self.speed_mps >= 0:
+            raise SimulationError(f"mover {self.obstacle_id!r} needs a path and a speed >= 0")
+        self._path = path
+        self._s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+
+    def _front_s(self, time_s: float) -> float:
+        return float(min(self._s[-1], self.speed_mps * max(0.0, time_s - self.start_s)))
+
+    def _point(self, s_m: float) -> tuple[float, float]:
+        return (
+            float(np.interp(s_m, self._s, self._path[:, 0])),
+            float(np.interp(s_m, self._s, self._path[:, 1])),
+        )
+
+    def _moving(self, time_s: float) -> bool:
+        return time_s >= self.start_s and self._front_s(time_s) < self._s[-1]
+
+    def at(self, time_s: float) -> MovingObstacle:
+        front_s = self._front_s(time_s)
+        front = self._point(front_s)
+        rear = self._point(front_s - self.length_m)
+        if front_s < self.length_m:  # the rear before the path's start: along its first leg
+            ux, uy = self._path[1] - self._path[0]
+            norm = math.hypot(ux, uy)
+            rear = (front[0] - ux / norm * self.length_m, front[1] - uy / norm * self.length_m)
+        heading = math.atan2(front[1] - rear[1], front[0] - rear[0])
+        speed = self.speed_mps if self._moving(time_s) else 0.0
+        return MovingObstacle(
+            self.obstacle_id,
+            (front[0] + rear[0]) / 2,
+            (front[1] + rear[1]) / 2,
+            speed * math.cos(heading),
+            speed * math.sin(heading),
+            heading_rad=heading,
+            length_m=self.length_m,
+            width_m=self.width_m,
+        )
+
+    def route(self, time_s: float, horizon_s: float) -> VehicleRoute:
+        """The rest of its path, at its speed (it neither speeds up nor brakes)."""
+        front_s = self._front_s(time_s)
+        ahead = self._s > front_s
+        path = np.vstack([self._point(front_s), self._path[ahead]])
+        speed = self.speed_mps if self._moving(time_s) else 0.0
+        return VehicleRoute(
+            self.obstacle_id,
+            path,
+            speed,
+            self.speed_mps,
+            0.0 if self._moving(time_s) else self.max_accel_mps2,
+            self.length_m,
+            self.width_m,
         )
 
 
@@ -118,7 +211,7 @@ class KinematicWorld(UnicycleAgent):
 
     ground_map: SemanticMap
     start: Pose
-    movers: list[ScriptedMover] = field(default_factory=list)
+    movers: list[ScriptedMover | PathMover] = field(default_factory=list)
     config: KinematicConfig = KinematicConfig()
     signals: list[ScriptedSignal] = field(default_factory=list)
 
@@ -148,6 +241,17 @@ class KinematicWorld(UnicycleAgent):
         here = self._pose
         seen = (mover.at(self._time_s) for mover in self.movers)
         return [o for o in seen if math.hypot(o.x_m - here.x_m, o.y_m - here.y_m) <= range_m]
+
+    def vehicle_routes(self, vehicle_ids, horizon_s: float) -> dict[str, VehicleRoute]:
+        """The movers' routes as the SUMO bridge tells them (movers that are vehicles)."""
+        wanted = set(vehicle_ids)
+        routes = {}
+        for mover in self.movers:
+            if mover.obstacle_id in wanted:
+                route = mover.route(self._time_s, horizon_s)
+                if route is not None:
+                    routes[mover.obstacle_id] = route
+        return routes
 
     def pedestrian_signal_ahead(self) -> PedestrianSignal | None:
         """The nearest scripted light the agent is in or heads into, or None."""

@@ -722,7 +722,6 @@ def test_vehicle_routes_follow_the_lanes_a_car_takes_through_the_junction(cache_
         "</routes>\n"
     )
     with _world(TrafficFiles(route_paths=(routes,)), Pose(104.2, 20.0, 0.0), cache_dir) as world:
-        route = None
         for _ in range(40):
             world.apply_command(0.0, 0.0)
             world.step()
@@ -741,7 +740,7 @@ def test_vehicle_routes_follow_the_lanes_a_car_takes_through_the_junction(cache_
         assert path.distance(Point(101.6, 90.0)) < 0.1
         assert path.distance(Point(150.0, 98.4)) < 0.1
         assert path.distance(Point(101.6, 110.0)) > 5.0  # not straight on
-        for step in range(60):  # on the junction's internal lane the rest of the turn remains
+        for _ in range(60):  # on the junction's internal lane the rest of the turn remains
             world.apply_command(0.0, 0.0)
             world.step()
             if libsumo.vehicle.getLaneID("car0").startswith(":"):
