@@ -98,6 +98,10 @@ PASSED_AGENT_M = 2.0
 CROSSING_END_ZONE_M = 1.5
 
 # person.moveToXY keepRoute codes (bit 0 keep route, bit 1 leave the lanes, bit 2 any lane)
+# A vehicle this close to the agent that will drive over a road lane under it picks the lane
+# SUMO puts the person on (SumoWorld._threatened_lane), looking this many lanes ahead.
+LANE_THREAT_RANGE_M = 30.0
+LANES_AHEAD = 4
 # vType jmStoplineGap's default: a vehicle at a red light stops this far before its stop line
 STOPLINE_GAP_M = 1.0
 KEEP_ROUTE_SNAP = 0
@@ -458,6 +462,16 @@ def _normal_edges_around(lane) -> tuple[set, set]:
     return before, after
 
 
+def _has_passed(vehicle: MovingObstacle, pose: Pose) -> bool:
+    """Whether the agent is behind the vehicle's front (it drives away from the agent)."""
+    front_x = vehicle.x_m + math.cos(vehicle.heading_rad) * vehicle.length_m / 2
+    front_y = vehicle.y_m + math.sin(vehicle.heading_rad) * vehicle.length_m / 2
+    along = (pose.x_m - front_x) * math.cos(vehicle.heading_rad) + (
+        pose.y_m - front_y
+    ) * math.sin(vehicle.heading_rad)
+    return along < 0.0
+
+
 def _edge_of_lane(lane_id: str) -> str:
     return lane_id.rsplit("_", 1)[0]  # SUMO's lane ids are "<edge id>_<index>"
 
@@ -521,16 +535,14 @@ class _StreetIndex:
     def on_road(self, x_m: float, y_m: float) -> bool:
         return self._roads is not None and bool(contains_xy(self._roads, x_m, y_m))
 
-    def road_lane_at(self, x_m: float, y_m: float) -> str:
-        """The road lane the point is deepest inside ("" off the roads): where two lanes'
-        polygons overlap (at an edge's end), the one whose middle it is nearer."""
+    def road_lanes_at(self, x_m: float, y_m: float) -> list[str]:
+        """The road lanes whose polygons hold the point, the one it is deepest inside first
+        (where lanes overlap: at an edge's end, and a junction's internal lanes)."""
         point = Point(x_m, y_m)
         hits = sorted(int(i) for i in self._road_tree.query(point, predicate="intersects"))
-        if not hits:
-            return ""
         polygons = self.geometry.road_polygons
-        depth = [polygons[i].exterior.distance(point) for i in hits]
-        return self.geometry.road_lane_ids[hits[int(np.argmax(depth))]]
+        depth = [-polygons[i].exterior.distance(point) for i in hits]
+        return [self.geometry.road_lane_ids[hits[i]] for i in np.argsort(depth, kind="stable")]
 
     def crossing_ahead(self, pose: Pose, lookahead_m: float) -> tuple[int, float] | None:
         """The crossing under the agent (distance 0) or the nearest one its heading meets."""
@@ -1204,11 +1216,35 @@ class SumoWorld(UnicycleAgent):
         episode 71). On a crossing the person now stays on it, where vehicles yield to it.
         """
         if keep_route == KEEP_ROUTE_FREE_ANY_LANE:
-            return self._index.road_lane_at(pose.x_m, pose.y_m)
+            return self._threatened_lane(pose, self._index.road_lanes_at(pose.x_m, pose.y_m))
         if keep_route != KEEP_ROUTE_SNAP:
             return ""
         index = self._index.crossing_at(pose.x_m, pose.y_m)
         return "" if index is None else self._index.geometry.crossing_lane_ids[index]
+
+    def _threatened_lane(self, pose: Pose, lanes: list[str]) -> str:
+        """Of the road lanes under the agent, the one the nearest vehicle coming at it will
+        drive on ("" for none): SUMO puts a person on one lane, and only vehicles whose way
+        runs over that lane see it. In a junction the internal lanes overlap; on the deepest
+        one, a car on another that had stopped for the agent drove on into it once the
+        agent's point moved to a third (downtown episode 1, known map). Without a vehicle
+        coming, the lane the agent is deepest inside."""
+        if len(lanes) <= 1:
+            return lanes[0] if lanes else ""
+        candidates, best, best_m = set(lanes), lanes[0], math.inf
+        for vehicle in self._within(self._subscribed_obstacles(), LANE_THREAT_RANGE_M):
+            distance_m = math.hypot(vehicle.x_m - pose.x_m, vehicle.y_m - pose.y_m)
+            if distance_m >= best_m or _has_passed(vehicle, pose):
+                continue
+            try:
+                lane = libsumo.vehicle.getLaneID(vehicle.obstacle_id)
+                ahead = [lane, *self._lanes_ahead(vehicle.obstacle_id, lane)[:LANES_AHEAD]]
+            except libsumo.TraCIException:
+                continue
+            hit = next((name for name in ahead if name in candidates), None)
+            if hit is not None:
+                best, best_m = hit, distance_m
+        return best
 
     def _on_pedestrian_junction_edge(self) -> bool:
         """Whether SUMO has the person on a walking area (``:<junction>_w<n>``), or on a
