@@ -15,10 +15,18 @@ Pipeline (each step keeps the language):
 
 Dominated transitions are pruned at steps 2 and 3: a transition with a stronger guard, more
 obligations and fewer acceptance marks than another one from the same state adds no word.
+
+Some formulas have no small automaton at all: ``F p1 & ... & F pn`` needs 2^n states in any
+Büchi automaton (after reading a subset S of the p_i, different S must lead to different
+states, or a run could skip an eventuality) and ours has 3^n edges. Every translation
+therefore runs under a :class:`TranslationBudget` (states, transitions, seconds) and stops
+with an LtlError naming the budget as soon as it is exceeded.
 """
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -33,10 +41,66 @@ VTransition = tuple[Cube, frozenset[Formula]]
 # A GBA transition: (guard cube, successor GBA state, acceptance marks).
 GTransition = tuple[Cube, int, frozenset[int]]
 
-# Safety valves: a formula whose automaton grows beyond these is refused rather than
-# exhausting time or memory.
-MAX_GBA_STATES = 20_000
-MAX_TRANSITIONS = 200_000
+
+
+@dataclass(frozen=True)
+class TranslationBudget:
+    """How big and how slow a translation may get before it is refused with an LtlError.
+
+    The defaults let ``F p1 & ... & F p11`` through (2048 states, 177147 transitions, a few
+    seconds) and refuse the next size up within seconds, long before memory runs short;
+    the navigation tasks need a handful of states. ``max_states`` bounds the automaton's
+    states at every stage (generalized, degeneralized), ``max_transitions`` the transitions
+    of the generalized automaton in total and of any one state while it is built,
+    ``max_seconds`` the wall-clock time of the whole translation.
+    """
+
+    max_states: int = 20_000
+    max_transitions: int = 200_000
+    max_seconds: float = 30.0
+
+    def __post_init__(self) -> None:
+        for name in ("max_states", "max_transitions"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise LtlError(f"translation budget {name} must be a positive integer, "
+                               f"got {value!r}")
+        seconds = self.max_seconds
+        if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) \
+                or not math.isfinite(seconds) or seconds <= 0:
+            raise LtlError(f"translation budget max_seconds must be a positive number, "
+                           f"got {seconds!r}")
+
+
+DEFAULT_BUDGET = TranslationBudget()
+
+
+class _Meter:
+    """One translation's spending against its budget; raises LtlError when over."""
+
+    def __init__(self, budget: TranslationBudget) -> None:
+        self.budget = budget
+        self._deadline = time.monotonic() + budget.max_seconds
+        self._transitions = 0
+
+    def check_time(self) -> None:
+        if time.monotonic() > self._deadline:
+            raise LtlError(f"formula too hard to translate: over the time budget of "
+                           f"{self.budget.max_seconds:g} s (max_seconds)")
+
+    def check_states(self, count: int) -> None:
+        if count > self.budget.max_states:
+            raise LtlError(f"formula too large to translate: its automaton exceeds the budget "
+                           f"of {self.budget.max_states} states (max_states)")
+
+    def check_transitions(self, count: int) -> None:
+        if count > self.budget.max_transitions:
+            raise LtlError(f"formula too large to translate: its automaton exceeds the budget "
+                           f"of {self.budget.max_transitions} transitions (max_transitions)")
+
+    def add_transitions(self, count: int) -> None:
+        self._transitions += count
+        self.check_transitions(self._transitions)
 
 
 @dataclass(frozen=True)
@@ -238,7 +302,8 @@ def _has_accepting_cycle(nodes: list, successors: Callable, accepting: Callable)
 # Step 2: very weak alternating automaton
 
 
-def _product(first: Iterable[VTransition], second: Iterable[VTransition]) -> list[VTransition]:
+def _product(first: Iterable[VTransition], second: Iterable[VTransition],
+             meter: _Meter) -> list[VTransition]:
     """Conjunction of two transition sets: both guards hold, both obligations follow."""
     result = []
     second = list(second)
@@ -247,18 +312,92 @@ def _product(first: Iterable[VTransition], second: Iterable[VTransition]) -> lis
             cube = cube_and(cube_a, cube_b)
             if cube is not None:
                 result.append((cube, targets_a | targets_b))
-        if len(result) > MAX_TRANSITIONS:
-            raise LtlError(f"formula too large to translate (more than {MAX_TRANSITIONS} "
-                           "transitions from one automaton state)")
+        meter.check_transitions(len(result))
     return result
 
 
-def _prune_vwaa(transitions: Iterable[VTransition]) -> tuple[VTransition, ...]:
+class _MinimalSets:
+    """Bit sets none of which contains another, with a fast "does a member fit inside x?".
+
+    ``_holders[bit]`` has bit i set when member i contains ``bit``. A member is a subset of
+    x iff it holds none of the bits x lacks, so the question costs one OR per such bit
+    instead of one comparison per member (pruning 2^k transitions stays near-linear).
+    """
+
+    def __init__(self) -> None:
+        self._holders: dict[int, int] = {}
+        self._members = 0  # bit i set for every member i
+        self._union = 0  # every bit some member holds
+
+    def has_subset_of(self, mask: int) -> bool:
+        missing = self._union & ~mask
+        spoiled = 0
+        while missing:
+            bit = missing & -missing
+            spoiled |= self._holders[bit]
+            missing ^= bit
+        return spoiled != self._members
+
+    def add(self, mask: int) -> None:
+        member = self._members + 1  # the lowest unused member bit (members are 0..i-1)
+        self._members |= member
+        self._union |= mask
+        rest = mask
+        while rest:
+            bit = rest & -rest
+            self._holders[bit] = self._holders.get(bit, 0) | member
+            rest ^= bit
+
+
+class _BitNames:
+    """Numbers literals, obligations and marks as bits, so that inclusion is ``a & ~b == 0``.
+
+    One per translation; the masks of cubes and obligation sets are memoised because the
+    same ones recur in thousands of transitions.
+    """
+
+    def __init__(self) -> None:
+        self._bits: dict[Hashable, int] = {}
+        self._cubes: dict[Cube, int] = {}
+        self._sets: dict[frozenset, int] = {}
+
+    def mask(self, items: Iterable[Hashable]) -> int:
+        result = 0
+        for item in items:
+            bit = self._bits.get(item)
+            if bit is None:
+                bit = self._bits[item] = 1 << len(self._bits)
+            result |= bit
+        return result
+
+    def cube_mask(self, cube: Cube) -> int:
+        result = self._cubes.get(cube)
+        if result is None:
+            result = self._cubes[cube] = self.mask(("+", name) for name in cube.pos) | \
+                self.mask(("-", name) for name in cube.neg)
+        return result
+
+    def set_mask(self, items: frozenset) -> int:
+        result = self._sets.get(items)
+        if result is None:
+            result = self._sets[items] = self.mask(items)
+        return result
+
+    def lacking_mask(self, marks: frozenset[int], mark_count: int) -> int:
+        """The bits of the marks not in ``marks`` (fewer marks: a bigger set)."""
+        return self.set_mask(frozenset(("lacks", i) for i in range(mark_count) if i not in marks))
+
+
+def _prune_vwaa(transitions: Iterable[VTransition], names: _BitNames) -> tuple[VTransition, ...]:
     """Drop transitions implied by another: stronger guard and more obligations."""
     unique = sorted(set(transitions), key=lambda t: (len(t[1]), len(t[0].pos) + len(t[0].neg)))
     kept: list[VTransition] = []
+    minimal = _MinimalSets()
     for cube, targets in unique:
-        if not any(cube.implies(c) and t <= targets for c, t in kept):
+        # (c, t) implies (cube, targets) iff c's literals and t are among theirs.
+        mask = names.cube_mask(cube) | names.set_mask(targets)
+        if not minimal.has_subset_of(mask):
+            minimal.add(mask)
             kept.append((cube, targets))
     return tuple(kept)
 
@@ -266,14 +405,16 @@ def _prune_vwaa(transitions: Iterable[VTransition]) -> tuple[VTransition, ...]:
 class _Vwaa:
     """Transitions of the alternating automaton, computed on demand and memoised."""
 
-    def __init__(self) -> None:
+    def __init__(self, meter: _Meter) -> None:
+        self._meter = meter
+        self.names = _BitNames()
         self._delta: dict[Formula, tuple[VTransition, ...]] = {}
         self._closure: dict[Formula, tuple[frozenset[Formula], ...]] = {}
 
     def delta(self, formula: Formula) -> tuple[VTransition, ...]:
         result = self._delta.get(formula)
         if result is None:
-            result = _prune_vwaa(self._delta_uncached(formula))
+            result = _prune_vwaa(self._delta_uncached(formula), self.names)
             self._delta[formula] = result
         return result
 
@@ -296,9 +437,9 @@ class _Vwaa:
             return [(TOP, targets) for targets in self.closure(args[0])]
         stay = [(TOP, frozenset((formula,)))]
         if op == "U":  # b now, or a now and a U b next
-            return [*self.delta(args[1]), *_product(self.delta(args[0]), stay)]
+            return [*self.delta(args[1]), *_product(self.delta(args[0]), stay, self._meter)]
         if op == "R":  # b now, and (a now or a R b next)
-            return _product(self.delta(args[1]), [*self.delta(args[0]), *stay])
+            return _product(self.delta(args[1]), [*self.delta(args[0]), *stay], self._meter)
         raise AssertionError(f"not in negation normal form: {op}")
 
     def _conjunction(self, args: Sequence[Formula]) -> list[VTransition]:
@@ -312,7 +453,7 @@ class _Vwaa:
         result: list[VTransition] = [(Cube(pos, negs), frozenset())]
         for arg in args:
             if not arg.is_literal:
-                result = _product(result, self.delta(arg))
+                result = _product(result, self.delta(arg), self._meter)
         return result
 
     def closure(self, formula: Formula) -> tuple[frozenset[Formula], ...]:
@@ -369,33 +510,43 @@ def _until_subformulas(formula: Formula) -> list[Formula]:
     return sorted(found, key=str)
 
 
-def _build_gba(formula: Formula) -> _Gba:
-    vwaa = _Vwaa()
+def _build_gba(formula: Formula, meter: _Meter) -> _Gba:
+    vwaa = _Vwaa(meter)
     untils = _until_subformulas(formula)
+    # Per U sub-formula, the transitions of delta(a U b) that fulfil it now (drop it).
+    fulfilling = {
+        until: [(guard, fulfil) for guard, fulfil in vwaa.delta(until) if until not in fulfil]
+        for until in untils
+    }
+    until_index = {until: i for i, until in enumerate(untils)}
+    all_marks = frozenset(range(len(untils)))
     states: dict[frozenset[Formula], int] = {frozenset((formula,)): 0}
     order: list[frozenset[Formula]] = [frozenset((formula,))]
     transitions: list[list[GTransition]] = []
     position = 0
     while position < len(order):
+        meter.check_time()
         obligations = order[position]
         position += 1
         combined: list[VTransition] = [(TOP, frozenset())]
         for obligation in sorted(obligations, key=str):
-            combined = _product(combined, vwaa.delta(obligation))
+            combined = _product(combined, vwaa.delta(obligation), meter)
         outgoing = []
-        for cube, targets in _prune_vwaa(combined):
-            marks = frozenset(
-                i for i, until in enumerate(untils)
-                if _satisfies_until(until, cube, targets, vwaa)
-            )
+        for cube, targets in _prune_vwaa(combined, vwaa.names):
+            # Every acceptance set but those of the U obligations that stay unfulfilled.
+            unfulfilled = [
+                until_index[f] for f in targets
+                if f in until_index and not _fulfils(cube, targets, fulfilling[f])
+            ]
+            marks = all_marks.difference(unfulfilled) if unfulfilled else all_marks
             if targets not in states:
-                if len(order) >= MAX_GBA_STATES:
-                    raise LtlError(f"formula too large to translate (more than "
-                                   f"{MAX_GBA_STATES} automaton states)")
+                meter.check_states(len(order) + 1)
                 states[targets] = len(order)
                 order.append(targets)
             outgoing.append((cube, targets, marks))
-        transitions.append(_prune_gba_transitions(outgoing))
+        kept = _order_gba_transitions(outgoing)
+        meter.add_transitions(len(kept))
+        transitions.append(kept)
     numbered = [
         [(cube, states[targets], marks) for cube, targets, marks in outgoing]
         for outgoing in transitions
@@ -403,32 +554,28 @@ def _build_gba(formula: Formula) -> _Gba:
     return _Gba(numbered, len(untils))
 
 
-def _satisfies_until(until: Formula, cube: Cube, targets: frozenset, vwaa: _Vwaa) -> bool:
-    """Acceptance set of ``a U b``: the obligation is dropped, or fulfilled right now."""
-    if until not in targets:
-        return True
-    return any(
-        until not in fulfil and cube.implies(guard) and fulfil <= targets
-        for guard, fulfil in vwaa.delta(until)
-    )
+def _fulfils(cube: Cube, targets: frozenset, fulfilling: list[VTransition]) -> bool:
+    """Acceptance set of ``a U b`` kept although it stays: it is also fulfilled right now."""
+    return any(cube.implies(guard) and fulfil <= targets for guard, fulfil in fulfilling)
 
 
-def _prune_gba_transitions(outgoing: list) -> list:
-    """Drop a transition dominated by another: weaker guard, fewer obligations, more marks."""
-    unique = sorted(set(outgoing), key=lambda t: (len(t[1]), -len(t[2])))
-    kept: list = []
-    for cube, targets, marks in unique:
-        if not any(cube.implies(c) and t <= targets and marks <= m for c, t, m in kept):
-            kept.append((cube, targets, marks))
-    return kept
+def _order_gba_transitions(outgoing: list) -> list:
+    """Fewest obligations first, then most marks (the order the later steps expect).
+
+    No transition here dominates another (weaker guard, fewer obligations and more marks):
+    they come out of ``_prune_vwaa``, which already keeps only the transitions that no
+    other one has a weaker guard and fewer obligations than.
+    """
+    return sorted(set(outgoing), key=lambda t: (len(t[1]), -len(t[2])))
 
 
-def _simplify_gba(gba: _Gba) -> _Gba:
+def _simplify_gba(gba: _Gba, meter: _Meter) -> _Gba:
     """Drop trivial acceptance sets, then merge bisimilar states."""
     gba = _drop_trivial_marks(gba)
     count = len(gba.transitions)
     block = [0] * count
     while True:
+        meter.check_time()
         signatures: dict[tuple, int] = {}
         new_block = []
         for state in range(count):
@@ -445,20 +592,29 @@ def _simplify_gba(gba: _Gba) -> _Gba:
     for b in [block[0], *block]:
         remap.setdefault(b, len(remap))
     merged: list[list[GTransition] | None] = [None] * len(remap)
+    names = _BitNames()  # not the construction's: the marks were renumbered
     for state in range(count):
         new_state = remap[block[state]]
         if merged[new_state] is None:
             merged[new_state] = _prune_merged(
-                [(c, remap[block[t]], m) for c, t, m in gba.transitions[state]]
+                [(c, remap[block[t]], m) for c, t, m in gba.transitions[state]], gba.marks, names
             )
     return _Gba([m or [] for m in merged], gba.marks)
 
 
-def _prune_merged(outgoing: list[GTransition]) -> list[GTransition]:
+def _prune_merged(outgoing: list[GTransition], mark_count: int,
+                  names: _BitNames) -> list[GTransition]:
+    """Drop a transition with a stronger guard and fewer marks to the same target."""
     unique = sorted(set(outgoing), key=lambda t: -len(t[2]))
+    if len({target for _, target, _ in unique}) == len(unique):
+        return unique  # one transition per target: none can dominate another
+    minimal_by_target: dict[int, _MinimalSets] = {}
     kept: list[GTransition] = []
     for cube, target, marks in unique:
-        if not any(cube.implies(c) and t == target and marks <= m for c, t, m in kept):
+        mask = names.cube_mask(cube) | names.lacking_mask(marks, mark_count)
+        minimal = minimal_by_target.setdefault(target, _MinimalSets())
+        if not minimal.has_subset_of(mask):
+            minimal.add(mask)
             kept.append((cube, target, marks))
     return kept
 
@@ -466,16 +622,21 @@ def _prune_merged(outgoing: list[GTransition]) -> list[GTransition]:
 def _drop_trivial_marks(gba: _Gba) -> _Gba:
     """An acceptance set containing every transition constrains nothing; equal ones merge."""
     all_transitions = [t for outgoing in gba.transitions for t in outgoing]
-    members: dict[frozenset, int] = {}
+    holders: list[list[int]] = [[] for _ in range(gba.marks)]
+    for i, (_cube, _target, marks) in enumerate(all_transitions):
+        for mark in marks:
+            holders[mark].append(i)
+    members: dict[tuple[int, ...], int] = {}
     for mark in range(gba.marks):
-        holders = frozenset(i for i, t in enumerate(all_transitions) if mark in t[2])
-        if len(holders) < len(all_transitions):
-            members.setdefault(holders, mark)
+        if len(holders[mark]) < len(all_transitions):
+            members.setdefault(tuple(holders[mark]), mark)
     renumber = {mark: i for i, mark in enumerate(sorted(members.values()))}
-    transitions = [
-        [(c, t, frozenset(renumber[m] for m in marks if m in renumber)) for c, t, marks in out]
-        for out in gba.transitions
-    ]
+    if all(renumber.get(mark) == mark for mark in range(gba.marks)):
+        return gba  # every acceptance set matters, numbered as before
+    renumbered: dict[frozenset[int], frozenset[int]] = {}
+    for marks in {marks for _, _, marks in all_transitions}:
+        renumbered[marks] = frozenset(renumber[m] for m in marks if m in renumber)
+    transitions = [[(c, t, renumbered[marks]) for c, t, marks in out] for out in gba.transitions]
     return _Gba(transitions, len(renumber))
 
 
@@ -492,7 +653,7 @@ class _RawBa:
     edges: dict[tuple, list[Cube]]
 
 
-def _degeneralize(gba: _Gba) -> _RawBa:
+def _degeneralize(gba: _Gba, meter: _Meter) -> _RawBa:
     """States (q, level): level counts acceptance sets seen in order; level == marks accepts."""
     marks = gba.marks
     start = (0, 0)
@@ -511,6 +672,8 @@ def _degeneralize(gba: _Gba) -> _RawBa:
             if successor not in seen:
                 seen.add(successor)
                 stack.append(successor)
+        meter.check_states(len(seen))
+        meter.check_time()
     accepting = {node for node in seen if node[1] == marks}
     return _RawBa(start, accepting, edges)
 
@@ -519,15 +682,17 @@ def _degeneralize(gba: _Gba) -> _RawBa:
 # Step 5: simplification of the Büchi automaton
 
 
-def _simplify_ba(raw: _RawBa) -> tuple[Hashable, list, set, dict[tuple, Guard]]:
+def _simplify_ba(raw: _RawBa, meter: _Meter) -> tuple[Hashable, list, set, dict[tuple, Guard]]:
     """Merge parallel edges, drop unreachable/dead states, merge bisimilar states."""
     guards = {key: Guard.of(cubes) for key, cubes in raw.edges.items()}
     guards = {key: g for key, g in guards.items() if not g.is_false}
     initial, accepting = raw.initial, set(raw.accepting)
     while True:
+        meter.check_time()
         before = len(guards)
         states, accepting, guards = _prune_states(initial, accepting, guards)
-        states, initial, accepting, guards = _merge_bisimilar(states, initial, accepting, guards)
+        states, initial, accepting, guards = _merge_bisimilar(states, initial, accepting, guards,
+                                                              meter)
         states, initial, accepting, guards = _merge_transient(states, initial, accepting, guards)
         if len(guards) == before and len(states) == len(_states_of(initial, guards)):
             return initial, states, accepting, guards
@@ -569,13 +734,14 @@ def _prune_states(initial, accepting: set, guards: dict) -> tuple[list, set, dic
             {(s, t): g for (s, t), g in guards.items() if s in kept and t in kept})
 
 
-def _merge_bisimilar(states: list, initial, accepting: set, guards: dict):
+def _merge_bisimilar(states: list, initial, accepting: set, guards: dict, meter: _Meter):
     """Partition refinement: same acceptance, same guard into each block."""
     block = {state: int(state in accepting) for state in states}
     outgoing: dict = {state: [] for state in states}
     for (source, target), guard in guards.items():
         outgoing[source].append((target, guard))
     while True:
+        meter.check_time()
         signatures: dict = {}
         new_block = {}
         for state in states:
@@ -668,18 +834,23 @@ def _number_states(initial, accepting: set, guards: dict) -> tuple:
 # Entry points
 
 
-def translate(formula: Formula | str) -> BuchiAutomaton:
-    """The Büchi automaton of ``formula`` computed afresh, bypassing the cache (benchmarks)."""
+def translate(formula: Formula | str,
+              budget: TranslationBudget = DEFAULT_BUDGET) -> BuchiAutomaton:
+    """The Büchi automaton of ``formula`` computed afresh, bypassing the cache (benchmarks).
+
+    Raises LtlError as soon as the translation exceeds ``budget``.
+    """
     formula = parse(formula)
-    automaton = _translate_normal_form.__wrapped__(to_nnf(formula))
+    automaton = _translate_normal_form.__wrapped__(to_nnf(formula), budget)
     return replace(automaton, formula=formula,
                    propositions=automaton.propositions | formula.propositions)
 
 
 @lru_cache(maxsize=512)
-def _translate_normal_form(normal: Formula) -> BuchiAutomaton:
-    gba = _simplify_gba(_build_gba(normal))
-    initial, _states, accepting, guards = _simplify_ba(_degeneralize(gba))
+def _translate_normal_form(normal: Formula, budget: TranslationBudget) -> BuchiAutomaton:
+    meter = _Meter(budget)
+    gba = _simplify_gba(_build_gba(normal, meter), meter)
+    initial, _states, accepting, guards = _simplify_ba(_degeneralize(gba, meter), meter)
     states, accepting_numbers, edges = _number_states(initial, accepting, guards)
     names: set[str] = set(normal.propositions)
     for edge in edges:
@@ -688,16 +859,19 @@ def _translate_normal_form(normal: Formula) -> BuchiAutomaton:
 
 
 @lru_cache(maxsize=512)
-def _translate_formula(formula: Formula) -> BuchiAutomaton:
-    automaton = _translate_normal_form(to_nnf(formula))
+def _translate_formula(formula: Formula, budget: TranslationBudget) -> BuchiAutomaton:
+    automaton = _translate_normal_form(to_nnf(formula), budget)
     return replace(automaton, formula=formula,
                    propositions=automaton.propositions | formula.propositions)
 
 
-def to_buchi(formula: Formula | str) -> BuchiAutomaton:
+def to_buchi(formula: Formula | str,
+             budget: TranslationBudget = DEFAULT_BUDGET) -> BuchiAutomaton:
     """The state-based Büchi automaton of an LTL formula (a Formula or its text).
 
-    Cached on the formula and on its normal form. ``ba.propositions`` are the formula's
-    propositions (even those simplification made irrelevant, e.g. in ``a | !a``).
+    Cached on the formula, its normal form and the budget. ``ba.propositions`` are the
+    formula's propositions (even those simplification made irrelevant, e.g. in ``a | !a``).
+    Raises LtlError, naming the budget, when the automaton would exceed ``budget``
+    (see TranslationBudget: ``F p1 & ... & F pn`` needs 2^n states, so some formulas must).
     """
-    return _translate_formula(parse(formula))
+    return _translate_formula(parse(formula), budget)

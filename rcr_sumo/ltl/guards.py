@@ -64,6 +64,10 @@ def simplify_cubes(cubes: Iterable[Cube]) -> tuple[Cube, ...]:
     until nothing changes; the result is sorted so equal DNFs compare equal.
     """
     current = set(cubes)
+    if len(current) == 1:
+        (only,) = current
+        if only.pos.isdisjoint(only.neg):
+            return (only,)  # nothing to subsume or resolve (the common case)
     changed = True
     while changed:
         changed = False
