@@ -47,16 +47,18 @@ GTransition = tuple[Cube, int, frozenset[int]]
 class TranslationBudget:
     """How big and how slow a translation may get before it is refused with an LtlError.
 
-    The defaults let ``F p1 & ... & F p11`` through (2048 states, 177147 transitions, a few
-    seconds) and refuse the next size up within seconds, long before memory runs short;
-    the navigation tasks need a handful of states. ``max_states`` bounds the automaton's
-    states at every stage (generalized, degeneralized), ``max_transitions`` the transitions
-    of the generalized automaton in total and of any one state while it is built,
-    ``max_seconds`` the wall-clock time of the whole translation.
+    The defaults let ``F p1 & ... & F p10`` through (1024 states, 59049 transitions, a few
+    seconds) and refuse bigger automata within seconds and a few hundred MB, before memory
+    runs short; navigation tasks need a handful of states, and a user who wants more asks
+    for it (``rcr-sumo ltl2ba --max-transitions``). ``max_states`` bounds the states at
+    every stage (generalized, degeneralized), ``max_transitions`` the transitions of the
+    generalized automaton (counted as they are generated, before pruning; a conjunction of
+    independent obligations is refused before its product is built), ``max_seconds`` the
+    wall-clock time of the whole translation (the net for whatever the sizes miss).
     """
 
     max_states: int = 20_000
-    max_transitions: int = 200_000
+    max_transitions: int = 100_000
     max_seconds: float = 30.0
 
     def __post_init__(self) -> None:
@@ -97,6 +99,11 @@ class _Meter:
         if count > self.budget.max_transitions:
             raise LtlError(f"formula too large to translate: its automaton exceeds the budget "
                            f"of {self.budget.max_transitions} transitions (max_transitions)")
+
+    @property
+    def transitions(self) -> int:
+        """Transitions of the generalized automaton's finished states so far."""
+        return self._transitions
 
     def add_transitions(self, count: int) -> None:
         self._transitions += count
@@ -312,7 +319,7 @@ def _product(first: Iterable[VTransition], second: Iterable[VTransition],
             cube = cube_and(cube_a, cube_b)
             if cube is not None:
                 result.append((cube, targets_a | targets_b))
-        meter.check_transitions(len(result))
+        meter.check_transitions(meter.transitions + len(result))
     return result
 
 
@@ -388,9 +395,15 @@ class _BitNames:
         return self.set_mask(frozenset(("lacks", i) for i in range(mark_count) if i not in marks))
 
 
+def _vwaa_order(transition: VTransition) -> tuple[int, int]:
+    """Fewest obligations, then fewest literals first: a dominating transition comes first."""
+    cube, targets = transition
+    return len(targets), len(cube.pos) + len(cube.neg)
+
+
 def _prune_vwaa(transitions: Iterable[VTransition], names: _BitNames) -> tuple[VTransition, ...]:
     """Drop transitions implied by another: stronger guard and more obligations."""
-    unique = sorted(set(transitions), key=lambda t: (len(t[1]), len(t[0].pos) + len(t[0].neg)))
+    unique = sorted(set(transitions), key=_vwaa_order)
     kept: list[VTransition] = []
     minimal = _MinimalSets()
     for cube, targets in unique:
@@ -408,6 +421,7 @@ class _Vwaa:
     def __init__(self, meter: _Meter) -> None:
         self._meter = meter
         self.names = _BitNames()
+        self._vocabulary: dict[Formula, int] = {}
         self._delta: dict[Formula, tuple[VTransition, ...]] = {}
         self._closure: dict[Formula, tuple[frozenset[Formula], ...]] = {}
 
@@ -451,10 +465,43 @@ class _Vwaa:
         if not pos.isdisjoint(negs):
             return []
         result: list[VTransition] = [(Cube(pos, negs), frozenset())]
-        for arg in args:
-            if not arg.is_literal:
-                result = _product(result, self.delta(arg), self._meter)
+        others = [arg for arg in args if not arg.is_literal]
+        deltas = [self.delta(arg) for arg in others]
+        literal_names = self.names.mask(("name", n) for n in pos | negs)
+        if self.independent(others) and not literal_names & self.vocabulary_of(others):
+            # The product then has exactly this size (F p1 & ... & F p20: 2^20): refuse early.
+            self._meter.check_transitions(self._meter.transitions
+                                          + math.prod(len(d) for d in deltas))
+        for delta in deltas:
+            result = _product(result, delta, self._meter)
         return result
+
+    def vocabulary(self, formula: Formula) -> int:
+        """Bits of the propositions and successors in ``delta(formula)``."""
+        result = self._vocabulary.get(formula)
+        if result is None:
+            result = 0
+            for cube, targets in self.delta(formula):
+                result |= self.names.mask(("name", n) for n in cube.pos | cube.neg)
+                result |= self.names.set_mask(targets)
+            self._vocabulary[formula] = result
+        return result
+
+    def vocabulary_of(self, formulas: Iterable[Formula]) -> int:
+        result = 0
+        for formula in formulas:
+            result |= self.vocabulary(formula)
+        return result
+
+    def independent(self, formulas: Iterable[Formula]) -> bool:
+        """No two of ``formulas`` share a proposition or a successor in their transitions."""
+        seen = 0
+        for formula in formulas:
+            vocabulary = self.vocabulary(formula)
+            if seen & vocabulary:
+                return False
+            seen |= vocabulary
+        return True
 
     def closure(self, formula: Formula) -> tuple[frozenset[Formula], ...]:
         """The formula as a disjunction of obligation sets (``[[f]]`` in the paper)."""
@@ -528,21 +575,21 @@ def _build_gba(formula: Formula, meter: _Meter) -> _Gba:
         meter.check_time()
         obligations = order[position]
         position += 1
-        combined: list[VTransition] = [(TOP, frozenset())]
-        for obligation in sorted(obligations, key=str):
-            combined = _product(combined, vwaa.delta(obligation), meter)
         outgoing = []
-        for cube, targets in _prune_vwaa(combined, vwaa.names):
+        for cube, targets in _state_transitions(obligations, vwaa, meter):
             # Every acceptance set but those of the U obligations that stay unfulfilled.
             unfulfilled = [
                 until_index[f] for f in targets
                 if f in until_index and not _fulfils(cube, targets, fulfilling[f])
             ]
             marks = all_marks.difference(unfulfilled) if unfulfilled else all_marks
-            if targets not in states:
+            known = states.get(targets)
+            if known is None:
                 meter.check_states(len(order) + 1)
                 states[targets] = len(order)
                 order.append(targets)
+            else:
+                targets = order[known]  # the stored set itself: later lookups match by identity
             outgoing.append((cube, targets, marks))
         kept = _order_gba_transitions(outgoing)
         meter.add_transitions(len(kept))
@@ -554,9 +601,33 @@ def _build_gba(formula: Formula, meter: _Meter) -> _Gba:
     return _Gba(numbered, len(untils))
 
 
+def _state_transitions(obligations: frozenset[Formula], vwaa: _Vwaa,
+                       meter: _Meter) -> tuple[VTransition, ...]:
+    """The pruned conjunction of the obligations' transitions.
+
+    When no two obligations share a proposition or a successor (``F goal & F p1 & G !c``),
+    no product transition can imply another: pruning would keep them all, at a cost
+    quadratic-ish in their 2^k number, so it is skipped (the order is the pruning's).
+    """
+    ordered = sorted(obligations, key=str)
+    deltas = [vwaa.delta(obligation) for obligation in ordered]
+    independent = vwaa.independent(ordered)
+    if independent:  # the product then has exactly this size: refuse before building it
+        meter.check_transitions(meter.transitions + math.prod(len(d) for d in deltas))
+    combined: list[VTransition] = [(TOP, frozenset())]
+    for delta in deltas:
+        combined = _product(combined, delta, meter)
+    if independent:
+        return tuple(sorted(set(combined), key=_vwaa_order))
+    return _prune_vwaa(combined, vwaa.names)
+
+
 def _fulfils(cube: Cube, targets: frozenset, fulfilling: list[VTransition]) -> bool:
     """Acceptance set of ``a U b`` kept although it stays: it is also fulfilled right now."""
-    return any(cube.implies(guard) and fulfil <= targets for guard, fulfil in fulfilling)
+    for guard, fulfil in fulfilling:  # a plain loop: this runs once per transition and U
+        if guard.pos <= cube.pos and guard.neg <= cube.neg and fulfil <= targets:
+            return True
+    return False
 
 
 def _order_gba_transitions(outgoing: list) -> list:
@@ -757,6 +828,8 @@ def _merge_bisimilar(states: list, initial, accepting: set, guards: dict, meter:
         if len(signatures) == len(set(block.values())):
             break
         block = new_block
+    if len(set(block.values())) == len(states):
+        return states, initial, accepting, guards  # no two states alike: nothing to merge
     representative: dict[int, Hashable] = {}
     for state in states:
         representative.setdefault(block[state], state)
@@ -813,13 +886,22 @@ def _number_states(initial, accepting: set, guards: dict) -> tuple:
     successors: dict = {}
     for (source, target), guard in guards.items():
         successors.setdefault(source, []).append((target, guard))
+    keys: dict[Guard, tuple] = {}
+
+    def key_of(target_guard: tuple) -> tuple:
+        guard = target_guard[1]
+        key = keys.get(guard)
+        if key is None:
+            key = keys[guard] = _guard_key(guard)
+        return key
+
     number = {initial: 0}
     queue = [initial]
     position = 0
     while position < len(queue):
         node = queue[position]
         position += 1
-        for target, _ in sorted(successors.get(node, []), key=lambda tg: _guard_key(tg[1])):
+        for target, _ in sorted(successors.get(node, []), key=key_of):
             if target not in number:
                 number[target] = len(number)
                 queue.append(target)

@@ -45,7 +45,10 @@ def cube_and(first: Cube, second: Cube) -> Cube | None:
     negs = first.neg | second.neg
     if not pos.isdisjoint(negs):
         return None
-    return Cube(pos, negs)
+    return _new_cube(Cube, (pos, negs))  # Cube(pos, negs) without the Python-level __new__
+
+
+_new_cube = tuple.__new__
 
 
 def literal_cube(name: str, positive: bool) -> Cube:
