@@ -5,7 +5,14 @@
     [e.target for e in ba.edges_from(ba.initial) if e.guard.holds({"goal"})]
 """
 
-from rcr_sumo.ltl.buchi import BuchiAutomaton, Edge, to_buchi, translate
+from rcr_sumo.ltl.buchi import (
+    DEFAULT_BUDGET,
+    BuchiAutomaton,
+    Edge,
+    TranslationBudget,
+    to_buchi,
+    translate,
+)
 from rcr_sumo.ltl.guards import Cube, Guard
 from rcr_sumo.ltl.normal import to_nnf
 from rcr_sumo.ltl.syntax import (
@@ -30,6 +37,7 @@ from rcr_sumo.ltl.syntax import (
 )
 
 __all__ = [
+    "DEFAULT_BUDGET",
     "FALSE",
     "MAX_NESTING",
     "TRUE",
@@ -38,6 +46,7 @@ __all__ = [
     "Edge",
     "Formula",
     "Guard",
+    "TranslationBudget",
     "always",
     "conj",
     "disj",

@@ -49,3 +49,37 @@ def test_bad_formula_is_one_line_and_exit_2(capsys, formula, fragment):
     assert lines[0].startswith("rcr-sumo ltl2ba: error: ")
     assert fragment in lines[0]
     assert "Traceback" not in captured.err
+
+
+TWENTY_EVENTUALITIES = " & ".join(["F goal"] + [f"F p{i}" for i in range(1, 20)])
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        ([TWENTY_EVENTUALITIES], "budget of 100000 transitions (max_transitions)"),
+        (["--max-states", "3", "F a & F b"], "budget of 3 states (max_states)"),
+        (["--max-states", "0", "F a"], "max_states must be a positive integer, got 0"),
+        (["--max-transitions", "-1", "F a"], "max_transitions must be a positive integer"),
+        (["--max-seconds", "0", "F a"], "max_seconds must be a positive number, got 0.0"),
+        (["--max-seconds", "nan", "F a"], "max_seconds must be a positive number, got nan"),
+    ],
+)
+def test_over_budget_is_one_line_and_exit_2(capsys, argv, fragment):
+    assert main(["ltl2ba", *argv]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    lines = captured.err.splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("rcr-sumo ltl2ba: error: formula too large") \
+        or lines[0].startswith("rcr-sumo ltl2ba: error: translation budget")
+    assert fragment in lines[0]
+
+
+def test_a_budget_just_big_enough_translates(capsys):
+    four = " & ".join(["F goal"] + [f"F p{i}" for i in range(1, 4)])  # 2^4 states, 3^4 edges
+    assert main(["ltl2ba", "--max-transitions", "100", four]) == 0
+    header, _automaton = parse_hoa(capsys.readouterr().out)
+    assert header["States"] == "16"
+    assert main(["ltl2ba", "--max-transitions", "50", four]) == 2
+    assert "budget of 50 transitions" in capsys.readouterr().err
