@@ -42,7 +42,6 @@ VTransition = tuple[Cube, frozenset[Formula]]
 GTransition = tuple[Cube, int, frozenset[int]]
 
 
-
 @dataclass(frozen=True)
 class TranslationBudget:
     """How big and how slow a translation may get before it is refused with an LtlError.
