@@ -80,6 +80,13 @@ def test_twenty_eventualities_are_refused_naming_the_budget():
         to_buchi(eventualities(20))
 
 
+def test_the_total_counts_not_just_one_state():
+    """Each state of ten eventualities has at most 2^10 transitions; together they have 3^10.
+    (Fourteen used to run for minutes: no single state was over the limit.)"""
+    with pytest.raises(LtlError, match=r"budget of 5000 transitions \(max_transitions\)"):
+        translate(eventualities(10), TranslationBudget(max_transitions=5000))
+
+
 def test_each_budget_is_named_when_exceeded():
     with pytest.raises(LtlError, match=r"budget of 4 states \(max_states\)"):
         translate(eventualities(3), TranslationBudget(max_states=4))
