@@ -25,9 +25,11 @@ with an LtlError naming the budget as soon as it is exceeded.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
-from collections.abc import Callable, Hashable, Iterable, Sequence
+from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
@@ -46,7 +48,7 @@ GTransition = tuple[Cube, int, frozenset[int]]
 class TranslationBudget:
     """How big and how slow a translation may get before it is refused with an LtlError.
 
-    The defaults let ``F p1 & ... & F p10`` through (1024 states, 59049 transitions, a few
+    The defaults let ``F p1 & ... & F p11`` through (2048 states, 177147 transitions, a few
     seconds) and refuse bigger automata within seconds and a few hundred MB, before memory
     runs short; navigation tasks need a handful of states, and a user who wants more asks
     for it (``rcr-sumo ltl2ba --max-transitions``). ``max_states`` bounds the states at
@@ -57,7 +59,7 @@ class TranslationBudget:
     """
 
     max_states: int = 20_000
-    max_transitions: int = 100_000
+    max_transitions: int = 200_000
     max_seconds: float = 30.0
 
     def __post_init__(self) -> None:
@@ -653,8 +655,8 @@ def _simplify_gba(gba: _Gba, meter: _Meter) -> _Gba:
                 (cube, block[target], marks) for cube, target, marks in gba.transitions[state]
             ))
             new_block.append(signatures.setdefault(signature, len(signatures)))
-        if len(signatures) == len(set(block)):
-            break
+        if len(signatures) == len(set(block)) or len(signatures) == count:
+            break  # stable, or every state alone in its block (nothing left to split)
         block = new_block
     block = new_block
     # Renumber so that the initial state's block is 0.
@@ -827,6 +829,8 @@ def _merge_bisimilar(states: list, initial, accepting: set, guards: dict, meter:
         if len(signatures) == len(set(block.values())):
             break
         block = new_block
+        if len(signatures) == len(states):
+            break  # every state alone in its block: nothing left to split
     if len(set(block.values())) == len(states):
         return states, initial, accepting, guards  # no two states alike: nothing to merge
     representative: dict[int, Hashable] = {}
@@ -852,6 +856,8 @@ def _merge_transient(states: list, initial, accepting: set, guards: dict):
     successors = _successor_map(guards)
     cyclic = {n for c in _cyclic_components(states, lambda n: successors.get(n, ()))
               for n in c}
+    if len(cyclic) == len(states):
+        return states, initial, accepting, guards  # no transient state
     outgoing: dict = {state: set() for state in states}
     for (source, target), guard in guards.items():
         outgoing[source].add((target, guard))
@@ -927,12 +933,30 @@ def translate(formula: Formula | str,
                    propositions=automaton.propositions | formula.propositions)
 
 
+@contextmanager
+def _cyclic_gc_paused() -> Iterator[None]:
+    """Pause Python's cycle collector, restoring it afterwards (also on an error).
+
+    A big translation allocates hundreds of thousands of tuples and sets, none of them in a
+    reference cycle, and the collector would rescan them over and over: two thirds of the
+    time of ``F p1 & ... & F p10``. Memory is still freed by reference counting.
+    """
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
 @lru_cache(maxsize=512)
 def _translate_normal_form(normal: Formula, budget: TranslationBudget) -> BuchiAutomaton:
     meter = _Meter(budget)
-    gba = _simplify_gba(_build_gba(normal, meter), meter)
-    initial, _states, accepting, guards = _simplify_ba(_degeneralize(gba, meter), meter)
-    states, accepting_numbers, edges = _number_states(initial, accepting, guards)
+    with _cyclic_gc_paused():
+        gba = _simplify_gba(_build_gba(normal, meter), meter)
+        initial, _states, accepting, guards = _simplify_ba(_degeneralize(gba, meter), meter)
+        states, accepting_numbers, edges = _number_states(initial, accepting, guards)
     names: set[str] = set(normal.propositions)
     for edge in edges:
         names |= edge.guard.propositions

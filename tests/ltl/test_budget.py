@@ -76,7 +76,7 @@ def test_conjunction_of_independent_parts_agrees_with_the_semantics(left, right,
 
 
 def test_twenty_eventualities_are_refused_naming_the_budget():
-    with pytest.raises(LtlError, match=r"budget of 100000 transitions \(max_transitions\)"):
+    with pytest.raises(LtlError, match=r"budget of 200000 transitions \(max_transitions\)"):
         to_buchi(eventualities(20))
 
 

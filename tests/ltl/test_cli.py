@@ -57,7 +57,7 @@ TWENTY_EVENTUALITIES = " & ".join(["F goal"] + [f"F p{i}" for i in range(1, 20)]
 @pytest.mark.parametrize(
     ("argv", "fragment"),
     [
-        ([TWENTY_EVENTUALITIES], "budget of 100000 transitions (max_transitions)"),
+        ([TWENTY_EVENTUALITIES], "budget of 200000 transitions (max_transitions)"),
         (["--max-states", "3", "F a & F b"], "budget of 3 states (max_states)"),
         (["--max-states", "0", "F a"], "max_states must be a positive integer, got 0"),
         (["--max-transitions", "-1", "F a"], "max_transitions must be a positive integer"),
