@@ -327,17 +327,23 @@ def _product(first: Iterable[VTransition], second: Iterable[VTransition],
 class _MinimalSets:
     """Bit sets none of which contains another, with a fast "does a member fit inside x?".
 
-    ``_holders[bit]`` has bit i set when member i contains ``bit``. A member is a subset of
+    Up to ``SCAN_LIMIT`` members the question is a scan. Past it, an index answers:
+    ``_holders[bit]`` has bit i set when member i contains ``bit``; a member is a subset of
     x iff it holds none of the bits x lacks, so the question costs one OR per such bit
     instead of one comparison per member (pruning 2^k transitions stays near-linear).
     """
 
+    SCAN_LIMIT = 32
+
     def __init__(self) -> None:
-        self._holders: dict[int, int] = {}
+        self._masks: list[int] = []
+        self._holders: dict[int, int] | None = None  # built once there are many members
         self._members = 0  # bit i set for every member i
         self._union = 0  # every bit some member holds
 
     def has_subset_of(self, mask: int) -> bool:
+        if self._holders is None:
+            return any(not member & ~mask for member in self._masks)
         missing = self._union & ~mask
         spoiled = 0
         while missing:
@@ -347,6 +353,16 @@ class _MinimalSets:
         return spoiled != self._members
 
     def add(self, mask: int) -> None:
+        self._masks.append(mask)
+        if self._holders is None and len(self._masks) > self.SCAN_LIMIT:
+            self._holders = {}
+            for earlier in self._masks[:-1]:
+                self._index(earlier)
+        if self._holders is not None:
+            self._index(mask)
+
+    def _index(self, mask: int) -> None:
+        assert self._holders is not None
         member = self._members + 1  # the lowest unused member bit (members are 0..i-1)
         self._members |= member
         self._union |= mask

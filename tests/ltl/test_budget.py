@@ -64,6 +64,21 @@ def test_eventualities_need_and_get_two_to_the_n_states(count):
     assert len(automaton.accepting) >= 1
 
 
+@pytest.mark.parametrize("text", [
+    "F a & F b & F c & F d & F e & F(a & b)",  # 64 product transitions, some dominated
+    "F a & F b & F c & F d & F e & G(a -> F b) & G !x",
+    "(F a & F b & F c & F d & F e) | (F(a & c) & G !b)",
+])
+def test_big_overlapping_conjunctions_agree_with_the_semantics(text):
+    """Obligations sharing propositions: pruned, through the indexed subset search."""
+    formula = parse(text)
+    automaton = to_buchi(formula)
+    names = sorted(formula.propositions)
+    for prefix, cycle in random_lassos(random.Random(text), [*names, "unrelated"], 300):
+        expected = holds_on_lasso(formula, prefix, cycle)
+        assert automaton.accepts_lasso(prefix, cycle) == expected, (prefix, cycle)
+
+
 @settings(max_examples=150, deadline=None, derandomize=True)
 @given(formulas(("a", "b"), depth=3), formulas(("c", "d"), depth=3),
        st.lists(lassos(), min_size=6, max_size=6))
