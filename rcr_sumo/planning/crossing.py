@@ -101,6 +101,9 @@ class CrossingConfig:
     # (SUMO: a person on the crossing lane within the vehicle's width): a vehicle that could
     # stop in comfort then, after this reaction and this far short of it, is no conflict.
     yield_on_crosswalks: bool = True
+    # ... and on a road lane, every vehicle bound over that lane, from the moment the agent
+    # steps onto it
+    yield_on_roads: bool = True
     yield_reaction_s: float = 0.5
     yield_margin_m: float = 2.0
     prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
@@ -298,19 +301,22 @@ def vehicle_conflict(
     config: CrossingConfig,
     routes: Mapping[str, VehicleRoute] | None = None,
     seen_from_m: float | None = None,
+    seen_on_entry: bool = False,
 ) -> MovingObstacle | None:
     """A vehicle that can come within ``clearance_m`` of the line within ``horizon_s``, or
     None: along its route where ``routes`` has one, else along a straight line.
 
-    ``seen_from_m``: where the agent, walking the line from this far away, is on a crossing
-    the simulator's vehicles yield on (None: nowhere); a routed vehicle that could still stop
-    comfortably once the agent is in its way is then no conflict.
+    ``seen_from_m``: the simulator's vehicles yield to the agent on this line, which starts
+    this far from it (None: they do not); a routed vehicle that could still stop comfortably
+    once it sees the agent is then no conflict. It sees the agent once the agent is in its
+    way (on a crossing: within its width), or with ``seen_on_entry`` as soon as the agent
+    steps onto the line (a person on a road lane is seen by every vehicle bound over it).
     """
     routes = routes or {}
     for vehicle in vehicles:
         route = routes.get(vehicle.obstacle_id)
         if route is not None and _route_conflicts(
-            line_xy_m, vehicle, route, horizon_s, config, seen_from_m
+            line_xy_m, vehicle, route, horizon_s, config, seen_from_m, seen_on_entry
         ):
             return vehicle
     unrouted = [o for o in vehicles if o.obstacle_id not in routes]
@@ -324,6 +330,7 @@ def _route_conflicts(
     horizon_s: float,
     config: CrossingConfig,
     seen_from_m: float | None,
+    seen_on_entry: bool,
 ) -> bool:
     """Whether a vehicle driving its route may be in the agent's way before it has crossed:
     its body is on the line now, or its front can come close to the line within the
@@ -348,9 +355,12 @@ def _route_conflicts(
         return False
     if seen_from_m is None or contact_m is None:
         return True
+    if seen_on_entry:
+        seen_after_s = seen_from_m / config.walk_speed_mps
+    else:
+        seen_after_s = _time_to_reach_s(line_xy_m, route, contact_m, seen_from_m, config)
     return not can_stop_before(
-        route, contact_m, _time_to_reach_s(line_xy_m, route, contact_m, seen_from_m, config),
-        config.yield_reaction_s, config.yield_margin_m,
+        route, contact_m, seen_after_s, config.yield_reaction_s, config.yield_margin_m
     )
 
 
@@ -481,9 +491,10 @@ def decide_crossing(
         if too_short and not fresh:
             return CrossingDecision(True, SIGNAL_ENDING, stretch)
     horizon_s = crossing_horizon_s(stretch, config)
-    seen_from_m = stretch.entry_m if stretch.crosswalk and config.yield_on_crosswalks else None
+    yields = config.yield_on_crosswalks if stretch.crosswalk else config.yield_on_roads
     vehicle = vehicle_conflict(
-        stretch.line_xy_m, vehicles, horizon_s, config, routes, seen_from_m
+        stretch.line_xy_m, vehicles, horizon_s, config, routes,
+        stretch.entry_m if yields else None, seen_on_entry=not stretch.crosswalk,
     )
     if vehicle is not None:
         return CrossingDecision(True, VEHICLE_APPROACHING, stretch, vehicle.obstacle_id)

@@ -102,6 +102,9 @@ CROSSING_END_ZONE_M = 1.5
 # SUMO puts the person on (SumoWorld._threatened_lane), looking this many lanes ahead.
 LANE_THREAT_RANGE_M = 30.0
 LANES_AHEAD = 4
+# A queue held by a red light is followed this far and this many vehicles back.
+QUEUE_LOOKAHEAD_M = 60.0
+QUEUE_DEPTH = 8
 # vType jmStoplineGap's default: a vehicle at a red light stops this far before its stop line
 STOPLINE_GAP_M = 1.0
 KEEP_ROUTE_SNAP = 0
@@ -953,15 +956,15 @@ class SumoWorld(UnicycleAgent):
         its top speed there, its acceleration, and its red light ahead. A vehicle SUMO
         cannot tell about (gone, or off any lane) has none."""
         self._require_open()
-        routes = {}
+        routes, holds = {}, {}
         for vid in vehicle_ids:
             try:
-                routes[vid] = self._vehicle_route(vid, horizon_s)
+                routes[vid] = self._vehicle_route(vid, horizon_s, holds)
             except (libsumo.TraCIException, LookupError):
                 continue
         return routes
 
-    def _vehicle_route(self, vid: str, horizon_s: float) -> VehicleRoute:
+    def _vehicle_route(self, vid: str, horizon_s: float, holds: dict) -> VehicleRoute:
         vehicle = libsumo.vehicle
         lane = vehicle.getLaneID(vid)
         if not lane:
@@ -972,7 +975,7 @@ class SumoWorld(UnicycleAgent):
         top_mps = max(speed_mps, min(limit_mps, vehicle.getMaxSpeed(vid)))
         here = cut_from(self._lane(lane)[0], vehicle.getLanePosition(vid))
         shapes = [here, *(self._lane(name)[0] for name in lanes[1:])]
-        stop_at_m, red_s = self._red_light_ahead(vid)
+        stop_at_m, red_s = self._held_by_red(vid, holds)
         return VehicleRoute(
             vid, join_shapes(shapes, top_mps * horizon_s), speed_mps, top_mps,
             vehicle.getAccel(vid), vehicle.getLength(vid), vehicle.getWidth(vid),
@@ -1013,6 +1016,24 @@ class SumoWorld(UnicycleAgent):
                 tuple(libsumo.lane.getShape(lane)), libsumo.lane.getMaxSpeed(lane)
             )
         return self._lanes[lane]
+
+    def _held_by_red(
+        self, vid: str, known: dict[str, tuple[float | None, float]], depth: int = 0
+    ) -> tuple[float | None, float]:
+        """(how far its front can go, for how long) of a vehicle held by a red light: its own
+        (:meth:`_red_light_ahead`), or its leader's: a car queued behind one waiting at red
+        gets no further than its leader can until that light changes. (None, 0) if none."""
+        if vid in known:
+            return known[vid]
+        stop_at_m, red_s = self._red_light_ahead(vid)
+        leader = libsumo.vehicle.getLeader(vid, QUEUE_LOOKAHEAD_M) if depth < QUEUE_DEPTH else None
+        if leader and leader[0]:
+            leader_stop_m, leader_red_s = self._held_by_red(leader[0], known, depth + 1)
+            queued_m = None if leader_stop_m is None else max(0.0, leader[1]) + leader_stop_m
+            if queued_m is not None and (stop_at_m is None or queued_m < stop_at_m):
+                stop_at_m, red_s = queued_m, leader_red_s
+        known[vid] = (stop_at_m, red_s)
+        return stop_at_m, red_s
 
     def _red_light_ahead(self, vid: str) -> tuple[float | None, float]:
         """(how far its front can go, seconds the light stays red) of the vehicle's next
