@@ -749,3 +749,40 @@ def test_vehicle_routes_follow_the_lanes_a_car_takes_through_the_junction(cache_
                 break
         else:
             raise AssertionError("car0 never drove through the junction")
+
+
+def test_a_queue_at_a_red_light_is_held_with_its_head(signal_net, cache_dir, tmp_path):
+    # three cars north on A0A1 towards the light at A1, which turns red at about 42 s: once
+    # the first waits at red, the ones behind it get no further than it can until it changes
+    routes = tmp_path / "queue.rou.xml"
+    cars = "".join(
+        f'  <vehicle id="car{i}" type="car" route="north" depart="{40 + i * 2}" '
+        'departSpeed="max"/>\n'
+        for i in range(3)
+    )
+    routes.write_text(
+        '<routes>\n  <vType id="car" vClass="passenger"/>\n'
+        f'  <route id="north" edges="A0A1 A1A2"/>\n{cars}</routes>\n'
+    )
+    traffic = TrafficFiles(route_paths=(routes,))
+    with _world(traffic, Pose(300.0, -50.0, 0.0), cache_dir, net=signal_net) as world:
+        held = None
+        for _ in range(1500):
+            world.apply_command(0.0, 0.0)
+            world.step()
+            ids = libsumo.vehicle.getIDList()
+            if len(ids) == 3 and all(libsumo.vehicle.getSpeed(v) < 0.01 for v in ids):
+                upcoming = libsumo.vehicle.getNextTLS("car0")
+                if upcoming and upcoming[0][3] == "r":
+                    held = world.vehicle_routes(["car0", "car1", "car2"], 10.0)
+                    break
+        assert held is not None, "the three cars never queued at a red light"
+        _tls, _link, to_stop_line_m, _state = libsumo.vehicle.getNextTLS("car0")[0]
+        assert held["car0"].stop_at_m == pytest.approx(max(0.0, to_stop_line_m - 1.0))
+        assert held["car0"].red_for_s > 0
+        for follower, leader in (("car1", "car0"), ("car2", "car1")):
+            _leader_id, gap_m = libsumo.vehicle.getLeader(follower, 60.0)
+            assert held[follower].stop_at_m == pytest.approx(
+                max(0.0, gap_m) + held[leader].stop_at_m
+            )
+            assert held[follower].red_for_s == held["car0"].red_for_s
