@@ -97,13 +97,11 @@ class CrossingConfig:
     # ... and a car held at its red light until the agent is across, only this close (the
     # agent's radius): it will not move
     held_clearance_m: float = 0.3
-    # On a crosswalk the simulator's vehicles stop for the agent once it is in their way
-    # (SUMO: a person on the crossing lane within the vehicle's width): a vehicle that could
-    # stop in comfort then, after this reaction and this far short of it, is no conflict.
-    yield_on_crosswalks: bool = True
-    # ... and on a road lane, every vehicle bound over that lane, from the moment the agent
-    # steps onto it
-    yield_on_roads: bool = True
+    # The simulator's vehicles stop for the agent once they see it (SUMO's: on a crossing,
+    # a person within their width; on a road lane, a person on a lane they are bound over):
+    # a vehicle that could stop in comfort then, after this reaction and this far short of
+    # it, is no conflict. False: every vehicle that can be there in time is one.
+    vehicles_yield: bool = True
     yield_reaction_s: float = 0.5
     yield_margin_m: float = 2.0
     prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
@@ -161,6 +159,8 @@ class CrossingStretch:
     line_xy_m: np.ndarray
     on_crossing: bool  # the agent's centre is on a road or crosswalk cell now
     crosswalk: bool  # the stretch starts on a crosswalk (not plain road)
+    # how far along the line its first crosswalk part runs (0 if it starts on road)
+    crosswalk_m: float = 0.0
 
     @property
     def length_m(self) -> float:
@@ -276,12 +276,15 @@ def find_stretch(
     after = np.flatnonzero(~traffic[first:])
     last = first + int(after[0]) if len(after) else len(s) - 1
     entry_m = 0.0 if on_crossing else float(s[first])
+    not_crosswalk = np.flatnonzero(labels[first : last + 1] != Label.CROSSWALK)
+    crosswalk_end = first + int(not_crosswalk[0]) if len(not_crosswalk) else last
     return CrossingStretch(
         entry_m,
         float(s[last]),
         points[first : last + 1],
         on_crossing,
         bool(labels[first] == Label.CROSSWALK),
+        float(s[crosswalk_end] - s[first]),
     )
 
 
@@ -301,22 +304,23 @@ def vehicle_conflict(
     config: CrossingConfig,
     routes: Mapping[str, VehicleRoute] | None = None,
     seen_from_m: float | None = None,
-    seen_on_entry: bool = False,
+    crosswalk_m: float = math.inf,
 ) -> MovingObstacle | None:
     """A vehicle that can come within ``clearance_m`` of the line within ``horizon_s``, or
     None: along its route where ``routes`` has one, else along a straight line.
 
     ``seen_from_m``: the simulator's vehicles yield to the agent on this line, which starts
     this far from it (None: they do not); a routed vehicle that could still stop comfortably
-    once it sees the agent is then no conflict. It sees the agent once the agent is in its
-    way (on a crossing: within its width), or with ``seen_on_entry`` as soon as the agent
-    steps onto the line (a person on a road lane is seen by every vehicle bound over it).
+    once it sees the agent is then no conflict. On the line's first ``crosswalk_m`` (a
+    crossing) a vehicle sees the agent once it is in its way, within its width; beyond, on
+    a road lane, from the moment the agent steps onto the road (SUMO: a person on a lane is
+    seen by every vehicle bound over it).
     """
     routes = routes or {}
     for vehicle in vehicles:
         route = routes.get(vehicle.obstacle_id)
         if route is not None and _route_conflicts(
-            line_xy_m, vehicle, route, horizon_s, config, seen_from_m, seen_on_entry
+            line_xy_m, vehicle, route, horizon_s, config, seen_from_m, crosswalk_m
         ):
             return vehicle
     unrouted = [o for o in vehicles if o.obstacle_id not in routes]
@@ -330,7 +334,7 @@ def _route_conflicts(
     horizon_s: float,
     config: CrossingConfig,
     seen_from_m: float | None,
-    seen_on_entry: bool,
+    crosswalk_m: float,
 ) -> bool:
     """Whether a vehicle driving its route may be in the agent's way before it has crossed:
     its body is on the line now, or its front can come close to the line within the
@@ -355,10 +359,7 @@ def _route_conflicts(
         return False
     if seen_from_m is None or contact_m is None:
         return True
-    if seen_on_entry:
-        seen_after_s = seen_from_m / config.walk_speed_mps
-    else:
-        seen_after_s = _time_to_reach_s(line_xy_m, route, contact_m, seen_from_m, config)
+    seen_after_s = _time_to_reach_s(line_xy_m, route, contact_m, seen_from_m, crosswalk_m, config)
     return not can_stop_before(
         route, contact_m, seen_after_s, config.yield_reaction_s, config.yield_margin_m
     )
@@ -378,14 +379,15 @@ def box_distance_m(vehicle: MovingObstacle, points_xy_m: np.ndarray) -> float:
 
 def _time_to_reach_s(
     line_xy_m: np.ndarray, route: VehicleRoute, contact_m: float, seen_from_m: float,
-    config: CrossingConfig,
+    crosswalk_m: float, config: CrossingConfig,
 ) -> float:
-    """When the agent, at the reckoned pace from ``seen_from_m`` before the line, reaches
-    the line's point nearest the vehicle's contact point: the latest it is in its way."""
+    """When the vehicle sees the agent, at the reckoned pace from ``seen_from_m`` before
+    the line: as it reaches the line's point nearest the vehicle's contact point on the
+    crosswalk part, as it steps onto the road part beyond."""
     path = PathSamples.of(route.path_xy_m, config.sample_step_m)
     line = PathSamples.of(line_xy_m, config.sample_step_m)
     along_m = line.locate(path.point_at(contact_m)) if len(line_xy_m) > 1 else 0.0
-    return (seen_from_m + along_m) / config.walk_speed_mps
+    return (seen_from_m + min(along_m, crosswalk_m)) / config.walk_speed_mps
 
 
 def straight_line_conflict(
@@ -491,10 +493,9 @@ def decide_crossing(
         if too_short and not fresh:
             return CrossingDecision(True, SIGNAL_ENDING, stretch)
     horizon_s = crossing_horizon_s(stretch, config)
-    yields = config.yield_on_crosswalks if stretch.crosswalk else config.yield_on_roads
     vehicle = vehicle_conflict(
         stretch.line_xy_m, vehicles, horizon_s, config, routes,
-        stretch.entry_m if yields else None, seen_on_entry=not stretch.crosswalk,
+        stretch.entry_m if config.vehicles_yield else None, stretch.crosswalk_m,
     )
     if vehicle is not None:
         return CrossingDecision(True, VEHICLE_APPROACHING, stretch, vehicle.obstacle_id)
