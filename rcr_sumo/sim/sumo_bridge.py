@@ -94,10 +94,6 @@ NO_LANE_CHANGES = 0
 # a held vehicle has passed the agent once its rear is this far beyond the agent's disc
 # (SUMO changes lanes in one step: the whole body moves over at once)
 PASSED_AGENT_M = 2.0
-# how near a crossing's ends the person is placed from a fresh home route (SumoWorld._place)
-CROSSING_END_ZONE_M = 1.5
-
-# person.moveToXY keepRoute codes (bit 0 keep route, bit 1 leave the lanes, bit 2 any lane)
 # A vehicle this close to the agent that will drive over a road lane under it picks the lane
 # SUMO puts the person on (SumoWorld._threatened_lane), looking this many lanes ahead.
 LANE_THREAT_RANGE_M = 30.0
@@ -107,6 +103,7 @@ QUEUE_LOOKAHEAD_M = 60.0
 QUEUE_DEPTH = 8
 # vType jmStoplineGap's default: a vehicle at a red light stops this far before its stop line
 STOPLINE_GAP_M = 1.0
+# person.moveToXY keepRoute codes (bit 0 keep route, bit 1 leave the lanes, bit 2 any lane)
 KEEP_ROUTE_SNAP = 0
 KEEP_ROUTE_FREE_HOME = 3
 KEEP_ROUTE_FREE_ANY_LANE = 6
@@ -524,16 +521,6 @@ class _StreetIndex:
             found = int(min(hits)) if len(hits) else None
         self._last_point = (x_m, y_m, found)
         return found
-
-    def near_crossing_end(self, x_m: float, y_m: float) -> bool:
-        """Whether the point on a crossing is within :data:`CROSSING_END_ZONE_M` of either
-        end of its centre line, where SUMO maps a person onto the walking area next to it."""
-        index = self.crossing_at(x_m, y_m)
-        if index is None:
-            return False
-        line = self.geometry.crossing_lines[index]
-        along_m = line.project(Point(x_m, y_m))
-        return along_m < CROSSING_END_ZONE_M or along_m > line.length - CROSSING_END_ZONE_M
 
     def on_road(self, x_m: float, y_m: float) -> bool:
         return self._roads is not None and bool(contains_xy(self._roads, x_m, y_m))
@@ -1131,23 +1118,20 @@ class SumoWorld(UnicycleAgent):
         keep_route = self._keep_route_for(pose)
         try:
             # From the home route: any change of mode away from keepRoute 6 or 0, every
-            # keepRoute 0 move within CROSSING_END_ZONE_M of a crossing's ends, every move
-            # while SUMO has the person on a walking area (or, under keepRoute 6, on a
+            # move while SUMO has the person on a walking area (or, under keepRoute 6, on a
             # crossing), and a keepRoute 6 move onto another road edge than SUMO's (from the
             # old edge's route, cars on the new road did not brake for it). Without,
             # libsumo segfaulted in its next step on downtown: switching 6 <-> 0 directly (a
             # walk along a crosswalk into the road, as full relaxation does), and a keepRoute
             # 0 move from the route the previous one made (walking area, crossing, walking
-            # area) as the person stepped off the crossing onto the walking area. Not on the
-            # rest of a crossing: from a fresh home route every step, vehicles drove through
-            # a person standing in a crossing's middle.
-            near_end = keep_route == KEEP_ROUTE_SNAP and self._index.near_crossing_end(
-                pose.x_m, pose.y_m
-            )
+            # area) as the person stepped off the crossing onto the walking area. Not on a
+            # crossing: from a fresh home route every step, vehicles drove through a person
+            # standing on it (in its middle, and within 1.5 m of its ends, where every move
+            # was from home until the crossing's lane was named in each move: downtown full
+            # episode 1 on the known map, a car following the agent onto the crosswalk).
             lane = self._lane_hint(pose, keep_route)
             if self._keep_route != KEEP_ROUTE_FREE_HOME and (
                 keep_route != self._keep_route
-                or near_end
                 or self._on_pedestrian_junction_edge()
                 or self._changes_road_edge(keep_route, lane)
             ):

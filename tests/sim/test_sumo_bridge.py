@@ -786,3 +786,15 @@ def test_a_queue_at_a_red_light_is_held_with_its_head(signal_net, cache_dir, tmp
                 max(0.0, gap_m) + held[leader].stop_at_m
             )
             assert held[follower].red_for_s == held["car0"].red_for_s
+
+
+@pytest.mark.parametrize("x_m", [101.6, 102.6])
+def test_a_car_stops_for_the_agent_near_a_crossing_s_end(x_m, cache_dir, tmp_path):
+    # :B1_c2 runs along x to about 103.7; at 102.6 the agent is 1.1 m from its end and still
+    # in the car's lane. Moved there from the home route every step (as the bridge did within
+    # 1.5 m of a crossing's ends), the person was invisible: the car drove through it.
+    traffic = _write_single_car(tmp_path)
+    min_speed, front_y, gap, lane = _watch_car(traffic, Pose(x_m, 94.8, 0.0), cache_dir)
+    assert lane == ":B1_c2_0"
+    assert min_speed < 0.1 and front_y < 92.8  # waiting at the stop line
+    assert gap > 0.5
