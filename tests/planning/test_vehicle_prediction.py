@@ -12,7 +12,9 @@ from hypothesis import strategies as st
 
 from rcr_sumo.planning.crossing import (
     CrossingConfig,
+    PathSamples,
     box_distance_m,
+    find_stretch,
     straight_line_conflict,
     vehicle_conflict,
 )
@@ -24,6 +26,7 @@ from rcr_sumo.planning.vehicle_prediction import (
     first_close_m,
 )
 from rcr_sumo.sim.interface import MovingObstacle, VehicleRoute
+from tests.sim.towns import street_town
 
 CONFIG = CrossingConfig()
 # The agent's line across a street running along x at y in [18, 24], at x = 30.
@@ -147,3 +150,33 @@ def test_on_a_crosswalk_a_car_that_can_stop_in_comfort_is_no_conflict():
     near = _route([(45.0, 21.0), (-40.0, 21.0)], 8.0, max_speed_mps=8.0)  # 13 m away
     close_car = _car_box(47.5, 21.0, math.pi, 8.0)
     assert vehicle_conflict(LINE, [close_car], 12.0, CONFIG, {"car": near}, 1.0) is close_car
+
+
+def test_a_stretch_knows_how_far_its_first_crosswalk_part_runs():
+    # from the south sidewalk north onto street_town's crosswalk (x 28-32, y 18-24), then
+    # east along the road at y = 21: crosswalk from y = 18 to x = 32, then road
+    town = street_town()
+    path = np.array([(30.0, 16.0), (30.0, 21.0), (45.0, 21.0)])
+    samples = PathSamples.of(path, CONFIG.sample_step_m)
+    stretch = find_stretch(samples, 0.0, (30.0, 16.0), town.label_at, CONFIG)
+    assert stretch.crosswalk and stretch.entry_m == pytest.approx(2.0, abs=0.25)
+    assert stretch.crosswalk_m == pytest.approx(3.0 + 2.0, abs=0.3)  # y 18 -> 21, x 30 -> 32
+    across = find_stretch(
+        PathSamples.of(np.array([(30.0, 16.0), (30.0, 26.0)]), 0.25), 0.0, (30.0, 16.0),
+        town.label_at, CONFIG,
+    )
+    assert across.crosswalk_m == pytest.approx(across.length_m, abs=0.3)
+
+
+def test_on_a_road_a_vehicle_sees_the_agent_from_the_road_s_first_cell():
+    # the line runs 3 m up the crosswalk, then east along the road (y = 21) to x = 60; a car
+    # comes west along the road at 8 m/s, 70 m from the line's far end
+    line = np.vstack([LINE[:13], np.stack([np.linspace(30, 60, 61), np.full(61, 21.0)], 1)])
+    route = _route([(130.0, 21.0), (-40.0, 21.0)], 8.0, max_speed_mps=8.0)
+    car = _car_box(132.5, 21.0, math.pi, 8.0)
+    routes = {"car": route}
+    # seen once the agent is on the road, after 1 m + 3 m of crosswalk (4 s, 32 m of its
+    # way): it stops in time, 13 m of reaction and braking before the line's end
+    assert vehicle_conflict(line, [car], 40.0, CONFIG, routes, 1.0, crosswalk_m=3.0) is None
+    # were it seen only once the agent is where its path meets the line (33 m on), it would not
+    assert vehicle_conflict(line, [car], 40.0, CONFIG, routes, 1.0) is car
