@@ -35,7 +35,12 @@ import numpy as np
 from rcr_sumo.errors import PlanningError
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.planning.dwa import DwaConfig, closest_on_polyline, distance_to_polyline
-from rcr_sumo.planning.vehicle_prediction import can_stop_before, earliest_close_s, first_close_m
+from rcr_sumo.planning.vehicle_prediction import (
+    can_stop_before,
+    distances_along,
+    earliest_close_s,
+    first_within,
+)
 from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, VehicleRoute
 
 TRAFFIC_LABELS = (Label.ROAD, Label.CROSSWALK)
@@ -342,21 +347,20 @@ def _route_conflicts(
     for the agent in comfort."""
     if not len(line_xy_m):
         return False
-    step_m = config.sample_step_m
+    s_m, distance_m = distances_along(line_xy_m, route, config.sample_step_m)
     if route.stop_at_m is not None and route.red_for_s >= horizon_s:
         # held at its red light until the agent is across: only its body in the way counts
-        reach_m = route.width_m / 2 + config.held_clearance_m
         if box_distance_m(vehicle, line_xy_m) < config.held_clearance_m:
             return True
-        stops_close_m = first_close_m(line_xy_m, route, reach_m, step_m)
+        stops_close_m = first_within(s_m, distance_m, route.width_m / 2 + config.held_clearance_m)
         return stops_close_m is not None and stops_close_m <= route.stop_at_m
     if box_distance_m(vehicle, line_xy_m) < config.contact_margin_m:
         return True
-    contact_m = first_close_m(line_xy_m, route, route.width_m / 2 + config.contact_margin_m, step_m)
     near_reach_m = route.width_m / 2 + config.clearance_m + config.route_margin_m
-    near_m = first_close_m(line_xy_m, route, near_reach_m, step_m)
+    near_m = first_within(s_m, distance_m, near_reach_m)
     if near_m is None or earliest_close_s(route, near_m) > horizon_s:
         return False
+    contact_m = first_within(s_m, distance_m, route.width_m / 2 + config.contact_margin_m)
     if seen_from_m is None or contact_m is None:
         return True
     seen_after_s = _time_to_reach_s(line_xy_m, route, contact_m, seen_from_m, crosswalk_m, config)

@@ -53,14 +53,14 @@ def fastest_state(route: VehicleRoute, after_s: float) -> tuple[float, float]:
     return distance_m + speed_mps * (after_s - to_top_s), speed_mps
 
 
-def first_close_m(
-    line_xy_m: np.ndarray, route: VehicleRoute, reach_m: float, sample_step_m: float
-) -> float | None:
-    """Arc length along the vehicle's path where its front first comes within ``reach_m``
-    of the line (0 if it is there now), or None if its path never does."""
+def distances_along(
+    line_xy_m: np.ndarray, route: VehicleRoute, sample_step_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(arc length, distance to the line) of the vehicle's path read every
+    ``sample_step_m``, from its front bumper now on."""
     path = np.asarray(route.path_xy_m, float).reshape(-1, 2)
     if not len(path) or not len(line_xy_m):
-        return None
+        return np.zeros(0), np.zeros(0)
     if len(path) == 1:
         samples, s_m = path, np.zeros(1)
     else:
@@ -69,8 +69,21 @@ def first_close_m(
         samples = np.stack(
             [np.interp(s_m, vertex_s, path[:, 0]), np.interp(s_m, vertex_s, path[:, 1])], 1
         )
-    close = np.flatnonzero(distance_to_polyline(samples, line_xy_m) < reach_m)
+    return s_m, distance_to_polyline(samples, line_xy_m)
+
+
+def first_within(s_m: np.ndarray, distance_m: np.ndarray, reach_m: float) -> float | None:
+    """The first arc length whose distance is below ``reach_m``, or None."""
+    close = np.flatnonzero(distance_m < reach_m)
     return float(s_m[close[0]]) if len(close) else None
+
+
+def first_close_m(
+    line_xy_m: np.ndarray, route: VehicleRoute, reach_m: float, sample_step_m: float
+) -> float | None:
+    """Arc length along the vehicle's path where its front first comes within ``reach_m``
+    of the line (0 if it is there now), or None if its path never does."""
+    return first_within(*distances_along(line_xy_m, route, sample_step_m), reach_m)
 
 
 def earliest_close_s(route: VehicleRoute, close_m: float) -> float:
