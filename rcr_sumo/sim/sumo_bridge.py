@@ -1228,8 +1228,8 @@ class SumoWorld(UnicycleAgent):
         return "" if index is None else self._index.geometry.crossing_lane_ids[index]
 
     def _threatened_lane(self, pose: Pose, lanes: list[str]) -> str:
-        """Of the road lanes under the agent, the one the nearest vehicle coming at it will
-        drive on ("" for none): SUMO puts a person on one lane, and only vehicles whose way
+        """Of the road lanes under the agent ("" for none), the one the nearest vehicle coming
+        at it will drive on: SUMO puts a person on one lane, and only vehicles whose way
         runs over that lane see it. In a junction the internal lanes overlap; on the deepest
         one, a car on another that had stopped for the agent drove on into it once the
         agent's point moved to a third (downtown episode 1, known map). Without a vehicle
