@@ -52,8 +52,9 @@ def no_worker(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("an episode worker was started")
 
-    monkeypatch.setattr("rcr_sumo.commands.run.run_episode_isolated", refuse)
-    monkeypatch.setattr("rcr_sumo.commands.run.run_episode", refuse)
+    # run's command imports these when it runs (the CLI stays quick): patched at the source
+    monkeypatch.setattr("rcr_sumo.evaluation.episode.run_episode_isolated", refuse)
+    monkeypatch.setattr("rcr_sumo.evaluation.episode.run_episode", refuse)
     monkeypatch.setattr("rcr_sumo.evaluation.batch.run_episode_retrying", refuse)
 
 
