@@ -6,6 +6,7 @@ import os
 import signal
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -174,11 +175,15 @@ max_distance_m = 120"""
 
 
 def test_no_collisions_over_twenty_seeded_episodes(tmp_path):
-    outcomes = []
-    for seed in range(20):
-        path = _scenario(tmp_path, f"seeded{seed}", SAMPLED.format(seed=seed), seed=seed, limit=150)
-        # In a worker, as in a batch: a SUMO crash must not take the test run with it.
-        outcomes.append(run_episode_isolated(EpisodeRequest(path, record=False, picture=False)))
+    paths = [
+        _scenario(tmp_path, f"seeded{seed}", SAMPLED.format(seed=seed), seed=seed, limit=150)
+        for seed in range(20)
+    ]
+    # In workers, as in a batch: a SUMO crash must not take the test run with it. Two at a
+    # time (the machine's two cores): this test was a quarter of the suite's time.
+    requests = [EpisodeRequest(path, record=False, picture=False) for path in paths]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        outcomes = list(pool.map(run_episode_isolated, requests))
     assert sum(o.collisions for o in outcomes) == 0, [o.reason for o in outcomes if o.collisions]
     # Most arrive; the rest run out of time waiting at crossings (see BENCHMARKS.md).
     assert sum(o.success for o in outcomes) >= 12, [o.reason for o in outcomes]
