@@ -83,7 +83,9 @@ class ScriptedMover:
 class PathMover:
     """A vehicle whose front bumper drives along ``path_xy_m`` at ``speed_mps`` from
     ``start_s`` on (standing at the path's start before), its box behind the front along
-    the path; it stops at the path's end."""
+    the path; it stops at the path's end. Standing, its route says it may set off at
+    ``max_accel_mps2``, though it jumps to its speed at ``start_s``: a test that needs the
+    route to bound it lets it start before the agent decides."""
 
     obstacle_id: str
     path_xy_m: tuple[tuple[float, float], ...]
