@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from enum import Enum
+from functools import partial
 from typing import Protocol
 
 import numpy as np
@@ -44,8 +45,6 @@ from rcr_sumo.planning.crossing import (
     CrossingConfig,
     CrossingDecision,
     PathSamples,
-    committed,
-    crossing_horizon_s,
     decide_crossing,
     find_stretch,
     hold_distance_m,
@@ -619,9 +618,12 @@ class Navigator:
         vehicles = [o for o in seen if o.length_m > 0 and o.width_m > 0]
         signal = self._signal_for(stretch)
         stopping_m = stopping_distance_m(state.speed_mps, dwa)
-        routes = self._vehicle_routes(stretch, stopping_m, vehicles)
+        # where the vehicles are going, from worlds that can tell (asked only if needed)
+        routes_of = getattr(self.world, "vehicle_routes", None)
+        ids = [o.obstacle_id for o in vehicles]
+        routes_for = None if routes_of is None else partial(routes_of, ids)
         self.crossing = decision = decide_crossing(
-            stretch, stopping_m, vehicles, signal, cfg, routes
+            stretch, stopping_m, vehicles, signal, cfg, routes_for
         )
         if not decision.wait:
             return path_xy, False
@@ -631,15 +633,6 @@ class Navigator:
         if kerb_m <= reach_m + cfg.sample_step_m:
             return path_xy, True
         return samples.between(agent_s, agent_s + kerb_m), False
-
-    def _vehicle_routes(self, stretch, stopping_m: float, vehicles) -> dict:
-        """Where the vehicles are going, from worlds that can tell, while the guard decides
-        (not once the agent is committed to the stretch)."""
-        routes_of = getattr(self.world, "vehicle_routes", None)
-        if routes_of is None or not vehicles or committed(stretch, stopping_m):
-            return {}
-        horizon_s = crossing_horizon_s(stretch, self.config.crossing)
-        return routes_of([o.obstacle_id for o in vehicles], horizon_s)
 
     def _signal_for(self, stretch):
         """The light of the crossing the path enters (worlds that can tell), else the one

@@ -465,13 +465,14 @@ def decide_crossing(
     vehicles: Sequence[MovingObstacle],
     signal: PedestrianSignal | None,
     config: CrossingConfig,
-    routes: Mapping[str, VehicleRoute] | None = None,
+    routes_for: Callable[[float], Mapping[str, VehicleRoute]] | None = None,
 ) -> CrossingDecision:
     """Go or wait before ``stretch`` (see the module docstring for the rules).
 
     ``stopping_m``: how far the agent needs to stop from its current speed; an agent that
-    can no longer stop before the stretch is committed, like one already on it. ``routes``:
-    where vehicles are going (those without one are predicted along a straight line).
+    can no longer stop before the stretch is committed, like one already on it.
+    ``routes_for(horizon_s)``: where the vehicles are going within the horizon (those without
+    a route are predicted along a straight line); asked only when the light lets the agent go.
     """
     if not config.enabled or stretch is None:
         return CrossingDecision(False, stretch=stretch)
@@ -497,6 +498,7 @@ def decide_crossing(
         if too_short and not fresh:
             return CrossingDecision(True, SIGNAL_ENDING, stretch)
     horizon_s = crossing_horizon_s(stretch, config)
+    routes = routes_for(horizon_s) if routes_for is not None and vehicles else None
     vehicle = vehicle_conflict(
         stretch.line_xy_m, vehicles, horizon_s, config, routes,
         stretch.entry_m if config.vehicles_yield else None, stretch.crosswalk_m,
