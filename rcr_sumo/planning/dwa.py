@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -100,13 +100,19 @@ class RobotState:
 
 @dataclass(frozen=True)
 class Circle:
-    """A moving obstacle as a circle with constant velocity (vehicles: several circles)."""
+    """A moving obstacle as a circle with constant velocity (vehicles: several circles).
+
+    ``future_xy_m``: where it will be at the rollouts' times (``DwaConfig.steps`` rows, one
+    every ``dt_s`` from ``dt_s`` on), where that is known better than its velocity says (a
+    vehicle driving its route through a turn); None: along its velocity.
+    """
 
     x_m: float
     y_m: float
     vx_mps: float
     vy_mps: float
     radius_m: float
+    future_xy_m: np.ndarray | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -209,6 +215,9 @@ def moving_obstacle_clearance(
     t = np.arange(1, config.steps + 1) * config.dt_s
     future_x = ox[None, :] + ovx[None, :] * t[:, None]  # (steps, obstacles)
     future_y = oy[None, :] + ovy[None, :] * t[:, None]
+    for i, o in enumerate(obstacles):
+        if o.future_xy_m is not None:
+            future_x[:, i], future_y[:, i] = o.future_xy_m[:, 0], o.future_xy_m[:, 1]
     gap = np.hypot(x[:, :, None] - future_x[None], y[:, :, None] - future_y[None])
     gap -= radius[None, None, :] + config.robot_radius_m
     return gap.min(axis=(1, 2))

@@ -20,8 +20,8 @@ import math
 
 import numpy as np
 
-from rcr_sumo.planning.dwa import distance_to_polyline
-from rcr_sumo.sim.interface import VehicleRoute
+from rcr_sumo.planning.dwa import Circle, distance_to_polyline
+from rcr_sumo.sim.interface import MovingObstacle, VehicleRoute
 
 
 def earliest_arrival_s(
@@ -112,3 +112,64 @@ def can_stop_before(
     distance_m, speed_mps = fastest_state(route, seen_after_s)
     braking_m = speed_mps * reaction_s + speed_mps**2 / (2 * route.decel_mps2)
     return distance_m + braking_m + margin_m <= contact_m
+
+
+def expected_front_s_m(route: VehicleRoute, times_s: np.ndarray) -> np.ndarray:
+    """Arc length of the vehicle's front along its path at each time, driving on at its
+    speed now (the expected motion, not the bound above: the DWA dodges what is likely)
+    and waiting at its red light while the light stays red."""
+    s_m = route.speed_mps * np.asarray(times_s, float)
+    if route.stop_at_m is not None:
+        s_m = np.where(times_s < route.red_for_s, np.minimum(s_m, route.stop_at_m), s_m)
+    return s_m
+
+
+def body_points_along_route(
+    route: VehicleRoute,
+    heading_rad: float,
+    behind_front_m: np.ndarray,
+    times_s: np.ndarray,
+) -> np.ndarray:
+    """(points, times, 2): where points of the vehicle's body, each ``behind_front_m``
+    behind its front bumper, will be at each time, the front following its route. A point
+    not yet at the route's start (behind where the front is now) is on the body's axis
+    now; past the route's end, the path goes straight on along its last piece."""
+    path = np.asarray(route.path_xy_m, float).reshape(-1, 2)
+    behind = np.asarray(behind_front_m, float)
+    s_m = expected_front_s_m(route, times_s)[None, :] - behind[:, None]
+    axis = np.array([math.cos(heading_rad), math.sin(heading_rad)])
+    if len(path) < 2:
+        return path[0] + s_m[..., None] * axis
+    piece = np.hypot(*np.diff(path, axis=0).T)
+    vertex_s = np.concatenate([[0.0], np.cumsum(piece)])
+    on_path = np.stack(
+        [np.interp(s_m, vertex_s, path[:, 0]), np.interp(s_m, vertex_s, path[:, 1])], -1
+    )
+    last = path[-1] - path[-2]
+    last_axis = last / max(float(np.hypot(*last)), 1e-9)
+    before = path[0] + np.minimum(s_m, 0.0)[..., None] * axis
+    beyond = path[-1] + np.maximum(s_m - vertex_s[-1], 0.0)[..., None] * last_axis
+    past_end = (s_m > vertex_s[-1])[..., None]
+    return np.where((s_m < 0)[..., None], before, np.where(past_end, beyond, on_path))
+
+
+def route_circles(
+    vehicle: MovingObstacle, route: VehicleRoute, dt_s: float, steps: int
+) -> list[Circle]:
+    """The vehicle's covering circles for the DWA, each carried along the route (at the
+    vehicle's speed now) over the rollouts' ``steps`` times, instead of along its velocity."""
+    times_s = np.arange(1, steps + 1) * dt_s
+    circles = vehicle.covering_circles()
+    ux, uy = math.cos(vehicle.heading_rad), math.sin(vehicle.heading_rad)
+    # how far each circle's centre lies behind the front bumper, along the body's axis
+    behind = np.array(
+        [
+            vehicle.length_m / 2 - ((cx - vehicle.x_m) * ux + (cy - vehicle.y_m) * uy)
+            for cx, cy, _ in circles
+        ]
+    )
+    futures = body_points_along_route(route, vehicle.heading_rad, behind, times_s)
+    return [
+        Circle(cx, cy, vehicle.vx_mps, vehicle.vy_mps, r, futures[i])
+        for i, (cx, cy, r) in enumerate(circles)
+    ]

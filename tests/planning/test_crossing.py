@@ -12,18 +12,22 @@ from rcr_sumo.errors import PlanningError, SimulationError
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.planning import crossing
 from rcr_sumo.planning.crossing import (
+    HURRY,
     RED_SIGNAL,
     SIGNAL_ENDING,
+    STEP_BACK,
     VEHICLE_APPROACHING,
     CrossingConfig,
     PathSamples,
     decide_crossing,
+    entered_m,
     find_stretch,
     stopping_distance_m,
     vehicle_conflict,
+    watch_crossing,
 )
 from rcr_sumo.planning.dwa import DwaConfig, RobotState, brake_command, remaining_path
-from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose
+from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose, VehicleRoute
 from rcr_sumo.sim.kinematic import ScriptedSignal
 from tests.sim.towns import street_town
 
@@ -213,3 +217,93 @@ def test_scripted_signal_cycle_and_sight():
     assert signal.distance_ahead_m(Pose(30.0, 10.0, math.pi / 2)) is None  # 8 m: too far
     with pytest.raises(SimulationError):
         ScriptedSignal("bad", 1.0, 0.0, 0.0, 1.0, 10.0, 10.0)
+
+
+# --- on the crossing: hurry or step back -----------------------------------------------
+DWA = DwaConfig()
+
+
+def _westbound(front_x_m, speed_mps, decel_mps2=0.0, lane_y_m=22.5):
+    """A car in the far (westbound) lane and its route straight on along the lane."""
+    car = MovingObstacle(
+        "west", front_x_m + 2.25, lane_y_m, -speed_mps, 0.0, math.pi, length_m=4.5, width_m=1.8
+    )
+    route = VehicleRoute(
+        "west", np.array([[front_x_m, lane_y_m], [0.0, lane_y_m]]), speed_mps, 14.0, 2.6,
+        4.5, 1.8, decel_mps2,
+    )
+    return car, route
+
+
+def _watch(agent_y_m, car_and_route, speed_mps=1.0, config=CONFIG):
+    samples = PathSamples.of(ACROSS, config.sample_step_m)
+    agent = (30.0, agent_y_m)
+    agent_s = samples.locate(agent)
+    stretch = find_stretch(samples, agent_s, agent, TOWN.label_at, config)
+    back_m = entered_m(samples, agent_s, TOWN.label_at, config)
+    cars = [car_and_route[0]] if car_and_route else []
+    routes = {car_and_route[0].obstacle_id: car_and_route[1]} if car_and_route else {}
+    return watch_crossing(
+        samples, agent_s, math.pi / 2, speed_mps, stretch, back_m, cars,
+        lambda horizon_s: routes, config, DWA,
+    )
+
+
+def test_how_far_the_agent_is_onto_the_crossing():
+    samples = PathSamples.of(ACROSS, CONFIG.sample_step_m)
+    for y_m in (18.5, 20.0, 23.0):
+        s = samples.locate((30.0, y_m))
+        assert entered_m(samples, s, TOWN.label_at, CONFIG) == pytest.approx(
+            y_m - 18.0, abs=CONFIG.sample_step_m
+        )
+
+
+def test_just_onto_the_crosswalk_before_a_car_that_cannot_stop_the_agent_steps_back():
+    escape = _watch(18.5, _westbound(40.0, 14.0))
+    assert escape is not None and escape.move == STEP_BACK and escape.vehicle_id == "west"
+    # back to the sidewalk, kerb_clearance_m behind the kerb
+    assert escape.back_to_s_m == pytest.approx(
+        2.0 - CONFIG.kerb_clearance_m, abs=CONFIG.sample_step_m
+    )
+
+
+def test_near_the_far_side_the_agent_hurries_on():
+    escape = _watch(22.0, _westbound(47.75, 11.0), speed_mps=1.4)
+    assert escape is not None and escape.move == HURRY
+
+
+def test_no_escape_without_a_threat():
+    assert _watch(18.5, None) is None
+    assert _watch(18.5, _westbound(-10.0, 14.0)) is None  # already past the crosswalk
+    # past the far lane, a car in the near lane is behind the agent
+    assert _watch(23.0, _westbound(40.0, 14.0, lane_y_m=19.5)) is None
+
+
+def _eastbound(front_x_m, speed_mps, decel_mps2):
+    """A car in the near (eastbound) lane, the one the agent at y 18.5-21 stands in."""
+    car = MovingObstacle(
+        "east", front_x_m - 2.25, 19.5, speed_mps, 0.0, 0.0, length_m=4.5, width_m=1.8
+    )
+    route = VehicleRoute(
+        "east", np.array([[front_x_m, 19.5], [60.0, 19.5]]), speed_mps, 14.0, 2.6, 4.5, 1.8,
+        decel_mps2,
+    )
+    return car, route
+
+
+def test_a_car_that_can_stop_in_comfort_is_no_threat_but_one_that_will_not_is():
+    # the agent is all but in the car's lane: SUMO's car sees it in a second, 40 m off
+    comfortable = _eastbound(-10.0, 10.0, decel_mps2=4.5)
+    assert _watch(18.5, comfortable) is None
+    assert _watch(18.5, comfortable, config=replace(CONFIG, vehicles_yield=False)) is not None
+
+
+def test_off_the_crossing_there_is_nothing_to_watch():
+    samples = PathSamples.of(ACROSS, CONFIG.sample_step_m)
+    stretch = find_stretch(samples, 0.0, (30.0, 16.0), TOWN.label_at, CONFIG)
+    car, route = _westbound(40.0, 14.0)
+    assert not stretch.on_crossing
+    assert watch_crossing(
+        samples, 0.0, math.pi / 2, 1.0, stretch, 0.0, [car], lambda h: {"west": route},
+        CONFIG, DWA,
+    ) is None

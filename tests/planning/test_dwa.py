@@ -17,6 +17,7 @@ from rcr_sumo.planning.dwa import (
     distance_to_polyline,
     dwa_control,
     lookahead_point,
+    moving_obstacle_clearance,
 )
 from rcr_sumo.planning.global_path import CostMapConfig, build_corridor
 from rcr_sumo.regions.growing import grow_regions
@@ -193,3 +194,16 @@ def test_distance_to_polyline_is_the_distance_to_its_nearest_segment(
     line = shapely.Point(path[0]) if vertices == 1 else shapely.LineString(path)
     expected = shapely.distance(line, shapely.points(points))
     assert np.allclose(distance_to_polyline(points, path), expected, rtol=0, atol=1e-9)
+
+
+def test_an_obstacle_s_known_future_replaces_its_velocity_in_the_clearance():
+    config = DwaConfig()
+    # one rollout standing still at the origin
+    x = np.zeros((1, config.steps))
+    y = np.zeros((1, config.steps))
+    away = Circle(5.0, 0.0, 5.0, 0.0, 0.5)  # driving away along +x
+    assert moving_obstacle_clearance(x, y, [away], config)[0] > 4.0
+    # the same circle, known to turn back through the origin at the last step
+    future = np.column_stack([np.linspace(5.0, 0.0, config.steps), np.zeros(config.steps)])
+    coming = Circle(5.0, 0.0, 5.0, 0.0, 0.5, future)
+    assert moving_obstacle_clearance(x, y, [coming], config)[0] < 0.0

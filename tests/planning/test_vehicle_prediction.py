@@ -19,11 +19,13 @@ from rcr_sumo.planning.crossing import (
     vehicle_conflict,
 )
 from rcr_sumo.planning.vehicle_prediction import (
+    body_points_along_route,
     can_stop_before,
     earliest_arrival_s,
     earliest_close_s,
     fastest_state,
     first_close_m,
+    route_circles,
 )
 from rcr_sumo.sim.interface import MovingObstacle, VehicleRoute
 from tests.sim.towns import street_town
@@ -180,3 +182,34 @@ def test_on_a_road_a_vehicle_sees_the_agent_from_the_road_s_first_cell():
     assert vehicle_conflict(line, [car], 40.0, CONFIG, routes, 1.0, crosswalk_m=3.0) is None
     # were it seen only once the agent is where its path meets the line (33 m on), it would not
     assert vehicle_conflict(line, [car], 40.0, CONFIG, routes, 1.0) is car
+
+
+# --- what the DWA sees: the body carried along the route -------------------------------
+def test_body_points_follow_the_route_through_the_turn_and_the_body_axis_before_it():
+    route = _route([(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)], speed_mps=5.0)
+    times = np.array([0.0, 1.0, 3.0, 5.0])
+    points = body_points_along_route(route, 0.0, np.array([0.0, 2.0]), times)
+    front, rear = points[0], points[1]
+    np.testing.assert_allclose(front, [[0, 0], [5, 0], [10, 5], [10, 15]], atol=1e-9)
+    # 2 m behind the front: on the body's axis at first, then on the path
+    np.testing.assert_allclose(rear, [[-2, 0], [3, 0], [10, 3], [10, 13]], atol=1e-9)
+
+
+def test_body_points_wait_at_a_red_stop_line_while_it_is_red():
+    route = _route([(0.0, 0.0), (50.0, 0.0)], speed_mps=10.0, stop_at_m=15.0, red_for_s=2.0)
+    points = body_points_along_route(route, 0.0, np.array([0.0]), np.array([1.0, 1.9, 2.0]))
+    np.testing.assert_allclose(points[0][:, 0], [10.0, 15.0, 20.0])
+
+
+def test_route_circles_cover_the_body_now_and_turn_with_the_route():
+    car = _car_box(38.0, -6.5, math.pi / 2, 10.0)  # front bumper at (38, -4)
+    route = _route(TURNING, 10.0)
+    circles = route_circles(car, route, dt_s=0.1, steps=30)
+    now = car.covering_circles()
+    np.testing.assert_allclose([(c.x_m, c.y_m, c.radius_m) for c in circles], now)
+    for circle in circles:
+        assert circle.future_xy_m.shape == (30, 2)
+        # after 3 s (30 m) every circle has left the straight line x = 38 and turned west
+        assert circle.future_xy_m[-1, 0] < 37.0
+    # a straight-line prediction would have kept them on x = 38
+    assert all(abs(c.x_m + c.vx_mps * 3.0 - 38.0) < 1e-9 for c in circles)
