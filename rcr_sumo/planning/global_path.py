@@ -24,6 +24,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from rcr_sumo.errors import PlanningError
+from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.regions.growing import RegionMap
 from rcr_sumo.regions.transition_system import TransitionSystem
 
@@ -37,6 +38,10 @@ class CostMapConfig:
     robot_radius_m: float = 0.3
     inflation_cost: float = 4.0  # extra cost factor of a cell whose clearance is zero
     start_snap_m: float = 2.0  # a start just outside the corridor is moved onto it
+    # A metre of ground the agent has not seen costs this many metres of seen ground: 1 is
+    # the paper's optimism (unseen ground is as good as a sidewalk); more makes plans keep
+    # to what is known, and the trigger's d_robot count the unseen metres at this price.
+    unseen_cost: float = 1.0
 
     def __post_init__(self) -> None:
         if not (self.robot_radius_m > 0 and math.isfinite(self.robot_radius_m)):
@@ -45,6 +50,8 @@ class CostMapConfig:
             raise PlanningError(f"inflation_cost must be >= 0, got {self.inflation_cost}")
         if self.start_snap_m < 0:
             raise PlanningError(f"start_snap_m must be >= 0, got {self.start_snap_m}")
+        if not (self.unseen_cost >= 1 and math.isfinite(self.unseen_cost)):
+            raise PlanningError(f"unseen_cost must be >= 1, got {self.unseen_cost}")
 
 
 @dataclass(frozen=True)
@@ -57,6 +64,9 @@ class Corridor:
     cost: np.ndarray  # float (h, w): 1 in the open, more near obstacles, inf where blocked
     resolution_m: float
     origin_xy_m: tuple[float, float]
+    # cells of regions the agent has not seen (None: none), and what a metre there costs
+    unseen: np.ndarray | None = None
+    unseen_cost: float = 1.0
 
     def window_cells(self, x_m, y_m):
         """(row, col) window indices of points, and whether they are inside the window."""
@@ -78,6 +88,13 @@ class Corridor:
         row, col, inside = self.window_cells(x_m, y_m)
         return np.where(inside, self.cost[row, col], np.inf)
 
+    def unseen_at(self, x_m, y_m) -> np.ndarray:
+        """True where a point (arrays fine) lies on ground the agent has not seen."""
+        if self.unseen is None:
+            return np.zeros(np.shape(x_m), bool)
+        row, col, inside = self.window_cells(x_m, y_m)
+        return inside & self.unseen[row, col]
+
 
 @dataclass(frozen=True)
 class GlobalPath:
@@ -95,6 +112,34 @@ class GlobalPath:
         if len(self.smoothed_xy_m) < 2:
             return 0.0
         return float(np.sum(np.hypot(*np.diff(self.smoothed_xy_m, axis=0).T)))
+
+    @property
+    def unseen_m(self) -> float:
+        """How much of the path runs over ground the agent has not seen."""
+        if self.corridor is None or self.corridor.unseen is None or len(self.smoothed_xy_m) < 2:
+            return 0.0
+        points, pieces_m = _midpoints(self.smoothed_xy_m, self.corridor.resolution_m / 2)
+        return float(pieces_m[self.corridor.unseen_at(points[:, 0], points[:, 1])].sum())
+
+    @property
+    def priced_length_m(self) -> float:
+        """The length with each unseen metre at the corridor's ``unseen_cost``: what the
+        trigger compares (equal to ``length_m`` at the paper's ``unseen_cost = 1``)."""
+        if self.corridor is None or self.corridor.unseen_cost == 1.0:
+            return self.length_m
+        return self.length_m + (self.corridor.unseen_cost - 1.0) * self.unseen_m
+
+
+def _midpoints(path_xy_m: np.ndarray, step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The polyline cut into pieces of at most ``step_m``: their midpoints and lengths."""
+    points, lengths = [], []
+    for a, b in zip(path_xy_m[:-1], path_xy_m[1:], strict=True):
+        length = float(np.hypot(*(b - a)))
+        count = max(1, math.ceil(length / step_m))
+        fractions = (np.arange(count) + 0.5) / count
+        points.append(a + fractions[:, None] * (b - a))
+        lengths.append(np.full(count, length / count))
+    return np.concatenate(points), np.concatenate(lengths)
 
 
 def build_corridor(
@@ -132,7 +177,24 @@ def build_corridor(
             radius_m + config.robot_radius_m,
         )
     cost = _inflated_cost(allowed, smap.resolution_m, config)
-    return Corridor(row0, col0, allowed, cost, smap.resolution_m, smap.origin_xy_m)
+    unseen = _unseen_cells(region_map, region_indices, row0, col0, (h, w))
+    if unseen is not None and config.unseen_cost != 1.0:
+        cost = np.where(unseen, cost * config.unseen_cost, cost)
+    return Corridor(
+        row0, col0, allowed, cost, smap.resolution_m, smap.origin_xy_m, unseen, config.unseen_cost
+    )
+
+
+def _unseen_cells(region_map: RegionMap, region_indices, row0: int, col0: int, shape):
+    """The window's cells that belong to unseen (``unknown``) regions, or None if none do."""
+    indices = [i for i in region_indices if region_map.regions[i].label == Label.UNKNOWN]
+    if not indices:
+        return None
+    cols = region_map.semantic_map.shape[1]
+    rows, cells_cols = np.divmod(np.concatenate([region_map.cells_of(i) for i in indices]), cols)
+    unseen = np.zeros(shape, bool)
+    unseen[rows - row0, cells_cols - col0] = True
+    return unseen
 
 
 def _block_disc(allowed, row0, col0, res, origin, x_m, y_m, radius_m) -> None:

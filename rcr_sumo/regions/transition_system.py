@@ -30,6 +30,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 
 from rcr_sumo.errors import PlanningError
+from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.regions.growing import RegionMap
 
 GOAL_PROP = "goal"
@@ -142,11 +143,13 @@ def build_transition_system(
     goal_xy_m: tuple[float, float] | None = None,
     extra_props: Mapping[str, frozenset[str] | set[str]] | None = None,
     goal_snap_m: float = 2.0,
+    unseen_cost: float = 1.0,
 ) -> TransitionSystem:
     """The TS of ``region_map``, with ``goal`` true in the region holding ``goal_xy_m``.
 
     ``extra_props`` maps region names to further propositions. A goal point in no region is
     snapped to the nearest region within ``goal_snap_m``; farther, it is a PlanningError.
+    ``unseen_cost``: a metre inside an unseen (``unknown``) region weighs this many.
     """
     goal_region = None
     if goal_xy_m is not None:
@@ -161,18 +164,23 @@ def build_transition_system(
         if name not in region_map.index_of_name:
             raise PlanningError(f"extra propositions for unknown region {name!r}")
         extra[name] = frozenset(props)
-    indptr, neighbours, weights = _adjacency_lists(region_map)
+    indptr, neighbours, weights = _adjacency_lists(region_map, unseen_cost)
     return TransitionSystem(region_map, goal_region, extra, indptr, neighbours, weights)
 
 
-def _adjacency_lists(region_map: RegionMap) -> tuple[list, list, list]:
-    """CSR adjacency (both directions plus self-loops) with boundary-aware costs [m]."""
+def _adjacency_lists(region_map: RegionMap, unseen_cost: float) -> tuple[list, list, list]:
+    """CSR adjacency (both directions plus self-loops) with boundary-aware costs [m]: from
+    one centre to the shared boundary and on to the other, each half at its region's price
+    (``unseen_cost`` in an unseen region, else 1)."""
     n = len(region_map.regions)
     adjacency = region_map.adjacency
     centres = np.array([r.centre_xy_m for r in region_map.regions], float).reshape(n, 2)
+    price = np.array([unseen_cost if r.label == Label.UNKNOWN else 1.0 for r in region_map.regions])
     first, second = adjacency.first, adjacency.second
     boundary = np.stack([adjacency.boundary_x_m, adjacency.boundary_y_m], axis=1)
-    cost = np.hypot(*(boundary - centres[first]).T) + np.hypot(*(centres[second] - boundary).T)
+    cost = price[first] * np.hypot(*(boundary - centres[first]).T) + price[second] * np.hypot(
+        *(centres[second] - boundary).T
+    )
     loops = np.arange(n)
     rows = np.concatenate([first, second, loops])
     cols = np.concatenate([second, first, loops])

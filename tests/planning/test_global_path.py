@@ -100,3 +100,55 @@ def test_config_and_empty_corridor_are_validated():
         CostMapConfig(robot_radius_m=0.0)
     with pytest.raises(PlanningError):
         build_corridor(grow_regions(street_town()), [], CostMapConfig())
+
+
+def _square_with_an_unseen_middle():
+    """A 40 m x 20 m sidewalk (buildings round it) whose middle 10 m x 12 m the agent has
+    not seen: its labels are UNKNOWN there, and ``known`` is False."""
+    labels = np.full((40, 80), Label.SIDEWALK, np.uint8)
+    labels[0, :] = labels[-1, :] = labels[:, 0] = labels[:, -1] = Label.BUILDING
+    known = np.ones(labels.shape, bool)
+    known[8:32, 30:50] = False  # y [4, 16), x [15, 25)
+    labels[~known] = Label.UNKNOWN
+    regions = grow_regions(SemanticMap(labels, 0.5, (0.0, 0.0)), known=known)
+    return regions, (2.0, 10.0), (38.0, 10.0)
+
+
+@pytest.mark.parametrize("unseen_cost", [1.0, 3.0])
+def test_unseen_ground_is_walked_through_at_its_price(unseen_cost):
+    regions, start, goal = _square_with_an_unseen_middle()
+    ts = build_transition_system(regions, goal_xy_m=goal, unseen_cost=unseen_cost)
+    every_region = [r.name for r in regions.regions]
+    config = CostMapConfig(unseen_cost=unseen_cost)
+    plan = plan_task(ts, to_buchi(parse("F goal")), ts.region_at(*start))
+    path = plan_global_path(ts, plan.waypoints, every_region, start, goal, config)
+    assert path.found
+    if unseen_cost == 1.0:
+        # straight on, 10 m of it over the unseen middle, priced as it is
+        assert path.length_m == pytest.approx(36.0, abs=0.5)
+        assert path.unseen_m == pytest.approx(10.0, abs=0.5)
+        assert path.priced_length_m == path.length_m
+    else:
+        # round the unseen middle: longer, but cheaper than 10 m at three times the price
+        assert path.unseen_m == 0.0
+        assert 36.5 < path.length_m < 36.0 + 2 * 10.0
+        assert path.priced_length_m == path.length_m
+
+
+def test_the_priced_length_counts_each_unseen_metre_at_its_cost():
+    regions, start, goal = _square_with_an_unseen_middle()
+    ts = build_transition_system(regions, goal_xy_m=goal)
+    # a corridor of the unseen middle and the sidewalk, the way straight through it only
+    names = [r.name for r in regions.regions]
+    priced = CostMapConfig(unseen_cost=2.5)
+    plan = plan_task(ts, to_buchi(parse("F goal")), ts.region_at(*start))
+    path = plan_global_path(ts, plan.waypoints, names, start, goal, CostMapConfig())
+    dear = plan_global_path(ts, plan.waypoints, names, start, goal, priced)
+    assert dear.priced_length_m == pytest.approx(dear.length_m + 1.5 * dear.unseen_m)
+    # the same path would have cost more at the higher price: the search avoided that
+    assert dear.priced_length_m <= path.length_m + 1.5 * path.unseen_m + 1e-9
+
+
+def test_unseen_cost_below_one_is_refused():
+    with pytest.raises(PlanningError):
+        CostMapConfig(unseen_cost=0.5)

@@ -2,9 +2,11 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from rcr_sumo.errors import PlanningError
+from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.regions.growing import grow_regions
 from rcr_sumo.regions.transition_system import GOAL_PROP, build_transition_system
 from tests.sim.towns import street_town
@@ -59,3 +61,18 @@ def test_extra_props_are_attached(ts):
     assert "shop" in extended.props(name)
     with pytest.raises(PlanningError):
         build_transition_system(region_map, extra_props={"nowhere_1": {"shop"}})
+
+
+def test_a_transition_weighs_its_half_in_an_unseen_region_at_the_unseen_cost():
+    labels = np.full((20, 40), Label.SIDEWALK, np.uint8)
+    known = np.ones(labels.shape, bool)
+    known[:, 20:] = False  # the east half unseen
+    labels[~known] = Label.UNKNOWN
+    regions = grow_regions(SemanticMap(labels, 0.5, (0.0, 0.0)), known=known)
+    plain = build_transition_system(regions).graph
+    dear = build_transition_system(regions, unseen_cost=3.0).graph
+    sidewalk = next(r for r in regions.regions if r.label == Label.SIDEWALK)
+    unseen = next(r for r in regions.regions if r.label == Label.UNKNOWN)
+    # centres 5 m either side of the boundary at x = 10
+    assert plain.edges[sidewalk.name, unseen.name]["weight_m"] == pytest.approx(10.0)
+    assert dear.edges[sidewalk.name, unseen.name]["weight_m"] == pytest.approx(5.0 + 3 * 5.0)
