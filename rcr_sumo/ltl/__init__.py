@@ -5,14 +5,9 @@
     [e.target for e in ba.edges_from(ba.initial) if e.guard.holds({"goal"})]
 """
 
-from rcr_sumo.ltl.buchi import (
-    DEFAULT_BUDGET,
-    BuchiAutomaton,
-    Edge,
-    TranslationBudget,
-    to_buchi,
-    translate,
-)
+from rcr_sumo.ltl.automaton import BuchiAutomaton, Edge
+from rcr_sumo.ltl.buchi import to_buchi, translate
+from rcr_sumo.ltl.budget import DEFAULT_BUDGET, TranslationBudget
 from rcr_sumo.ltl.guards import Cube, Guard
 from rcr_sumo.ltl.normal import to_nnf
 from rcr_sumo.ltl.syntax import (
