@@ -161,27 +161,34 @@ def make_next(arg: Formula) -> Formula:
     return arg if arg.op in ("true", "false") else Formula("X", (arg,))
 
 
+# U and R are duals (!(a U b) == !a R !b): every rule of _make_temporal holds for both,
+# read with true/false and U/R swapped. F a is true U a, G a is false R a.
+_DUAL = {"U": "R", "R": "U"}
+_UNARY_LEFT = {"U": TRUE, "R": FALSE}
+
+
 def make_until(left: Formula, right: Formula) -> Formula:
-    if right.op in ("true", "false") or left == FALSE or left == right:
-        return right
-    if right.op == "U" and right.args[0] == TRUE:
-        return right  # a U F b == F b
-    if left == TRUE and right.op == "U":
-        return make_until(TRUE, right.args[1])  # F(a U b) == F b
-    if right.op == "R" and right.args[0] == FALSE and right.args[1].op == "U" \
-            and right.args[1].args[0] == TRUE and left == TRUE:
-        return right  # F G F a == G F a
-    return Formula("U", (left, right))
+    return _make_temporal("U", left, right)
 
 
 def make_release(left: Formula, right: Formula) -> Formula:
-    if right.op in ("true", "false") or left == TRUE or left == right:
-        return right
-    if right.op == "R" and right.args[0] == FALSE:
-        return right  # a R G b == G b
-    if left == FALSE and right.op == "R":
-        return make_release(FALSE, right.args[1])  # G(a R b) == G b
-    if right.op == "U" and right.args[0] == TRUE and right.args[1].op == "R" \
-            and right.args[1].args[0] == FALSE and left == FALSE:
-        return right  # G F G a == F G a
-    return Formula("R", (left, right))
+    return _make_temporal("R", left, right)
+
+
+def _is_unary(formula: Formula, op: str) -> bool:
+    """``formula`` is ``F x`` (``op`` U) or ``G x`` (``op`` R)."""
+    return formula.op == op and formula.args[0] == _UNARY_LEFT[op]
+
+
+def _make_temporal(op: str, left: Formula, right: Formula) -> Formula:
+    """``left U right`` or ``left R right`` (``op``), simplified."""
+    unary_left, dual = _UNARY_LEFT[op], _DUAL[op]
+    if right.op in ("true", "false") or left == _UNARY_LEFT[dual] or left == right:
+        return right  # false U b == true R b == b
+    if _is_unary(right, op):
+        return right  # a U F b == F b;  a R G b == G b
+    if left == unary_left and right.op == op:
+        return _make_temporal(op, unary_left, right.args[1])  # F(a U b) == F b, G(a R b) == G b
+    if left == unary_left and _is_unary(right, dual) and _is_unary(right.args[1], op):
+        return right  # F G F a == G F a;  G F G a == F G a
+    return Formula(op, (left, right))
