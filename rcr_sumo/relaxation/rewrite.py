@@ -15,7 +15,7 @@ negation normal form (where ``<->`` is gone), and then rewritten.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 from rcr_sumo.ltl import FALSE, TRUE, Formula, to_nnf
 from rcr_sumo.ltl.syntax import conj, disj, neg, prop
@@ -80,19 +80,28 @@ def _rewrite_negative(formula: Formula, replacements: dict[str, Formula]) -> For
             if not positive and node.name in replacements:
                 return replacements[node.name]
             return node
-        if not node.args:
-            return node
-        if node.op == "!":
-            args = (rewrite(node.args[0], not positive),)
-        elif node.op == "->":
-            args = (rewrite(node.args[0], not positive), rewrite(node.args[1], positive))
-        else:
-            args = tuple(rewrite(arg, positive) for arg in node.args)
-        return node if args == node.args else Formula(node.op, args)
+        return _rewrite_arguments(node, positive, rewrite)
 
     if _has_mixed_polarity(formula, replacements):
         formula = to_nnf(formula)
     return fold_constants(rewrite(formula, True))
+
+
+def _rewrite_arguments(node: Formula, positive: bool,
+                       rewrite: Callable[[Formula, bool], Formula]) -> Formula:
+    """``node`` with ``rewrite(argument, polarity)`` applied to its arguments.
+
+    The polarity flips under ``!`` and on the left of ``->``; the callers have put a formula
+    whose rewritten names sit under ``<->`` into negation normal form. ``node`` itself is
+    returned when no argument changed, so an untouched sub-formula keeps its identity.
+    """
+    if node.op == "!":
+        args = (rewrite(node.args[0], not positive),)
+    elif node.op == "->":
+        args = (rewrite(node.args[0], not positive), rewrite(node.args[1], positive))
+    else:
+        args = tuple(rewrite(arg, positive) for arg in node.args)
+    return node if args == node.args else Formula(node.op, args)
 
 
 def fold_constants(formula: Formula) -> Formula:
@@ -185,12 +194,6 @@ def relax_regions(task: Formula, relaxed: dict[str, Iterable[str]]) -> Formula:
                 for label in hit
             ]
             return disj(node, *allowed)
-        if node.op == "!":
-            args = (rewrite(node.args[0], not positive),)
-        elif node.op == "->":
-            args = (rewrite(node.args[0], not positive), rewrite(node.args[1], positive))
-        else:
-            args = tuple(rewrite(arg, positive) for arg in node.args)
-        return node if args == node.args else Formula(node.op, args)
+        return _rewrite_arguments(node, positive, rewrite)
 
     return fold_constants(rewrite(task, True))
