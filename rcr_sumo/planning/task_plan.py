@@ -185,20 +185,12 @@ def plan_task(
             f"(L = {{{', '.join(sorted(ts.props(start_region)))}}})",
         )
     accepting = frozenset(buchi.accepting)
-    tie = itertools.count()
     best: dict[tuple[int, int], float] = {}
     parent: dict[tuple[int, int], tuple[int, int] | None] = {}
-    heap = []
-    for q in starts:
-        heapq.heappush(heap, (0.0, next(tie), (start, q), None))
     reached_accepting = 0
     no_cycle: set[tuple[int, int]] = set()
-    while heap:
-        cost, _, state, previous = heapq.heappop(heap)
-        if state in best:
-            continue
-        best[state] = cost
-        parent[state] = previous
+    seeds = [(0.0, (start, q), None) for q in starts]
+    for cost, state in _cheapest_first(product, seeds, best, parent):
         if state[1] in accepting and state not in no_cycle:
             reached_accepting += 1
             cycle = _cheapest_cycle(product, state)
@@ -213,9 +205,6 @@ def plan_task(
                     expanded_states=len(best),
                 )
             no_cycle.add(state)
-        for successor, weight in product.successors(state):
-            if successor not in best:
-                heapq.heappush(heap, (cost + weight, next(tie), successor, state))
     if reached_accepting:
         reason = (
             f"accepting states are reachable from {start_region}, but none lies on an "
@@ -234,10 +223,25 @@ def _cheapest_cycle(product: _Product, anchor: tuple[int, int]):
     region, q = anchor
     if q in product.buchi_targets(q, region):  # staying put is a cycle of cost 0
         return ((anchor,), 0.0)
-    tie = itertools.count()
     best: dict[tuple[int, int], float] = {}
     parent: dict[tuple[int, int], tuple[int, int] | None] = {}
-    heap = [(w, next(tie), s, None) for s, w in product.successors(anchor)]
+    seeds = [(w, s, None) for s, w in product.successors(anchor)]
+    for cost, state in _cheapest_first(product, seeds, best, parent):
+        if state == anchor:
+            return _unwind(parent, state), cost
+    return None
+
+
+def _cheapest_first(product: _Product, seeds: Iterable[tuple], best: dict, parent: dict):
+    """Dijkstra over the product from ``seeds`` ((cost, state, previous state) triples).
+
+    Yields each state once, cheapest first, as ``(cost, state)``, having recorded its cost
+    in ``best`` and its predecessor in ``parent``; a state's successors are queued only
+    when the caller asks for the next one, so stopping early explores no further. Ties go
+    to the state queued first.
+    """
+    tie = itertools.count()
+    heap = [(cost, next(tie), state, previous) for cost, state, previous in seeds]
     heapq.heapify(heap)
     while heap:
         cost, _, state, previous = heapq.heappop(heap)
@@ -245,12 +249,10 @@ def _cheapest_cycle(product: _Product, anchor: tuple[int, int]):
             continue
         best[state] = cost
         parent[state] = previous
-        if state == anchor:
-            return _unwind(parent, state), cost
+        yield cost, state
         for successor, weight in product.successors(state):
             if successor not in best:
                 heapq.heappush(heap, (cost + weight, next(tie), successor, state))
-    return None
 
 
 def _unwind(parent: dict, state) -> tuple:
