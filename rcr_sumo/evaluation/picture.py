@@ -46,26 +46,9 @@ def draw_episode(
     fig, ax = plt.subplots(figsize=(9, 7))
     try:
         draw_semantic_map(ax, semantic, legend=False, scale_bar=False)  # one legend, below
-        if len(relaxed):
-            ax.scatter(
-                relaxed[:, 0],
-                relaxed[:, 1],
-                s=2,
-                marker="s",
-                color=RELAXED_COLOUR,
-                alpha=0.35,
-                linewidths=0,
-            )
+        _scatter(ax, relaxed, s=2, marker="s", color=RELAXED_COLOUR, alpha=0.35, linewidths=0)
         ax.plot(trace[:, 0], trace[:, 1], color=TRAJECTORY_COLOUR, lw=1.8, label="trajectory")
-        if len(close):
-            ax.scatter(
-                close[:, 0],
-                close[:, 1],
-                s=60,
-                marker="x",
-                color=CLOSE_CALL_COLOUR,
-                label="vehicle came close",
-            )
+        _scatter(ax, close, s=60, marker="x", color=CLOSE_CALL_COLOUR, label="vehicle came close")
         ax.plot(*start_xy_m, "o", color="white", mec="black", ms=8, label="start")
         ax.plot(*goal_xy_m, "*", color="gold", mec="black", ms=14, label="goal")
         points = np.vstack([trace, [start_xy_m], [goal_xy_m]])
@@ -102,3 +85,9 @@ def _labels_in_view(semantic: SemanticMap, low, high) -> np.ndarray:
         for i, n in ((0, rows), (1, cols))
     )
     return np.unique(semantic.labels[row_low : row_high + 1, col_low : col_high + 1])
+
+
+def _scatter(ax, points_xy_m: np.ndarray, **style) -> None:
+    """Mark ``points_xy_m`` (n x 2) on ``ax``; none, no marks (and no legend entry)."""
+    if len(points_xy_m):
+        ax.scatter(points_xy_m[:, 0], points_xy_m[:, 1], **style)
