@@ -11,8 +11,9 @@ from scipy import ndimage
 from rcr_sumo.errors import PlanningError
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
-from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig, PlanContext
+from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
 from rcr_sumo.planning.crossing import CrossingConfig, box_distance_m
+from rcr_sumo.planning.task_policy import PlanContext
 from rcr_sumo.regions.growing import split_instances
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.kinematic import KinematicWorld, PathMover, ScriptedMover, ScriptedSignal

@@ -23,6 +23,7 @@ FLOORS = {
     "analysis": 3,
     "planning": 3,
     "relaxation": 4,
+    "navigation": 4,  # the navigator's parts (schedule, planner, tracker, guard)
     "navigator": 5,
     "scenario": 5,
     "evaluation": 6,

@@ -1,0 +1,117 @@
+"""The crossing guard at work: asks :func:`~rcr_sumo.planning.crossing.decide_crossing`
+about the road or crosswalk the path enters next, and cuts the path at the kerb to wait.
+
+The decision itself is a pure function (:mod:`rcr_sumo.planning.crossing`); this is what
+gathers its inputs each step from the world and the agent's map (the stretch ahead, the
+vehicles, the light, the vehicles' routes) and keeps the path's samples between steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import partial
+
+import numpy as np
+
+from rcr_sumo.planning.crossing import (
+    CrossingConfig,
+    CrossingDecision,
+    CrossingStretch,
+    PathSamples,
+    decide_crossing,
+    find_stretch,
+    hold_distance_m,
+    stopping_distance_m,
+)
+from rcr_sumo.planning.dwa import DwaConfig, RobotState
+from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, World
+from rcr_sumo.sim.perception import AgentMap
+
+
+class CrossingGuard:
+    """One agent's guard; :attr:`decision` is its last word (cleared each step)."""
+
+    def __init__(self, world: World, agent_map: AgentMap, config: CrossingConfig, dwa: DwaConfig):
+        self.world = world
+        self.config = config
+        self.dwa = dwa
+        self._agent_map = agent_map
+        self.decision = CrossingDecision(False)
+        # the reading of the current path, with the path array it was made from
+        self._samples: tuple[np.ndarray, PathSamples] | None = None
+
+    @property
+    def vehicle_range_m(self) -> float:
+        """How far around the agent the guard needs to see vehicles (0 when it is off)."""
+        return self.config.vehicle_range_m if self.config.enabled else 0.0
+
+    @property
+    def waiting(self) -> str:
+        """Why the agent holds at the kerb ("red signal", ...); "" when it does not."""
+        return self.decision.reason if self.decision.wait else ""
+
+    def clear(self) -> None:
+        self.decision = CrossingDecision(False)
+
+    def path_for(
+        self,
+        xy_m: tuple[float, float],
+        state: RobotState,
+        path_xy: np.ndarray,
+        seen: Sequence[MovingObstacle],
+    ) -> tuple[np.ndarray, bool]:
+        """(path for the DWA, brake now?): the full path, or the path up to the kerb.
+
+        A waiting agent brakes once it could not stop before the kerb point after one more
+        step at the top of its dynamic window; until then the DWA follows the path cut at
+        the kerb (and slows down towards its end).
+        """
+        if not self.config.enabled:
+            return path_xy, False
+        cfg, dwa = self.config, self.dwa
+        label_at = self._agent_map.label_at
+        samples = self._samples_of(path_xy)
+        agent_s = samples.locate(xy_m)
+        stretch = find_stretch(samples, agent_s, xy_m, label_at, cfg)
+        if stretch is None:
+            return path_xy, False
+        # Vehicles are the boxes (SUMO's vehicles); circles are pedestrians, left to the DWA.
+        vehicles = [o for o in seen if o.length_m > 0 and o.width_m > 0]
+        signal = self._signal_for(stretch)
+        stopping_m = stopping_distance_m(state.speed_mps, dwa)
+        # where the vehicles are going, from worlds that can tell (asked only if needed)
+        routes_of = getattr(self.world, "vehicle_routes", None)
+        ids = [o.obstacle_id for o in vehicles]
+        routes_for = None if routes_of is None else partial(routes_of, ids)
+        self.decision = decision = decide_crossing(
+            stretch, stopping_m, vehicles, signal, cfg, routes_for
+        )
+        if not decision.wait:
+            return path_xy, False
+        kerb_m = hold_distance_m(samples, agent_s, stretch, label_at, cfg)
+        faster = min(state.speed_mps + dwa.max_accel_mps2 * dwa.dt_s, dwa.max_speed_mps)
+        reach_m = faster * dwa.dt_s + stopping_distance_m(faster, dwa)
+        if kerb_m <= reach_m + cfg.sample_step_m:
+            return path_xy, True
+        return samples.between(agent_s, agent_s + kerb_m), False
+
+    def _samples_of(self, path_xy: np.ndarray) -> PathSamples:
+        if self._samples is None or self._samples[0] is not path_xy:  # a new path
+            self._samples = (path_xy, PathSamples.of(path_xy, self.config.sample_step_m))
+        return self._samples[1]
+
+    def _signal_for(self, stretch: CrossingStretch) -> PedestrianSignal | None:
+        """The light of the crossing the path enters (worlds that can tell), else the one
+        ahead of the agent's heading. Asked at the stretch's second sample and its middle:
+        the first sample may sit on a raster cell just outside the simulator's crossing."""
+        if stretch.on_crossing:
+            return None  # the agent keeps going whatever the light says
+        signal_at = getattr(self.world, "pedestrian_signal_at", None)
+        if signal_at is None:
+            return self.world.pedestrian_signal_ahead()
+        line = stretch.line_xy_m
+        for x_m, y_m in (line[min(1, len(line) - 1)], line[len(line) // 2]):
+            signal = signal_at(float(x_m), float(y_m))
+            if signal is not None:
+                return signal
+        return None

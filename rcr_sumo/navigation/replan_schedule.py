@@ -1,0 +1,138 @@
+"""When the navigator replans, and when it shows the policy its plan between plans.
+
+A replan is due when there is no plan yet, the task changed, or newly seen ground
+contradicts the path left: a cell next to it that is void, a building, or of a class the task
+constrains. A contradiction close to the agent replans at once, a farther one after at most
+``min_replan_interval_s`` (``far_replan_interval_s`` beyond ``far_change_distance_m``) since
+the last plan. Ground that only confirms the plan (a sidewalk where the optimistic map
+assumed one could walk) waits for the periodic replan (``periodic_replan_s``), which picks up
+shortcuts. Between plans the policy is shown the plan again every
+``trigger_check_interval_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from rcr_sumo.maps.semantic_map import SemanticMap
+from rcr_sumo.planning.dwa import distance_to_polyline, remaining_path
+from rcr_sumo.planning.global_path import GlobalPath
+from rcr_sumo.sim.perception import AgentMap, Observation
+
+
+class ScheduleSettings(Protocol):
+    """The intervals and distances the schedule reads (a ``NavigatorConfig`` has them)."""
+
+    @property
+    def min_replan_interval_s(self) -> float: ...
+    @property
+    def urgent_change_distance_m(self) -> float: ...
+    @property
+    def far_change_distance_m(self) -> float: ...
+    @property
+    def far_replan_interval_s(self) -> float: ...
+    @property
+    def path_watch_m(self) -> float: ...
+    @property
+    def periodic_replan_s(self) -> float: ...
+    @property
+    def trigger_check_interval_s(self) -> float: ...
+
+
+class ReplanSchedule:
+    """Keeps the times of the last plan and of the next one due (see the module docstring).
+
+    ``free_labels``: the walkable labels the task never constrains; newly seen cells of
+    these cannot break a plan.
+    """
+
+    def __init__(
+        self,
+        settings: ScheduleSettings,
+        agent_map: AgentMap,
+        ground_map: SemanticMap,
+        free_labels: np.ndarray,
+    ):
+        self.settings = settings
+        self._agent_map = agent_map
+        self._ground_map = ground_map
+        self._free_labels = free_labels
+        self._task_changed = True
+        self.planned_at_s = -math.inf
+        self.due_s: float | None = None  # when unplanned map changes are to be replanned for
+        self._trigger_checked_s = -math.inf  # when the policy last saw the plan
+
+    def new_task(self, free_labels: np.ndarray) -> None:
+        """The task changed: replan at the next step, judging new ground by its labels."""
+        self._free_labels = free_labels
+        self._task_changed = True
+
+    def replan_due(self, time_s: float, has_path: bool) -> bool:
+        if self._task_changed or not has_path:
+            return True
+        return self.due_s is not None and time_s >= self.due_s
+
+    def planned(self, time_s: float) -> None:
+        """A replan was made at ``time_s``: nothing is due until new ground is seen."""
+        self._task_changed = False
+        self.due_s = None
+        self.planned_at_s = time_s
+
+    def trigger_due(self, time_s: float, path: GlobalPath | None) -> bool:
+        """Whether the policy is to see the plan again (between plans, while there is a path)."""
+        if path is None or not path.found:
+            return False
+        # a little slack: clocks summed from dt steps drift below exact multiples
+        since_s = time_s - self._trigger_checked_s
+        return since_s >= self.settings.trigger_check_interval_s - 1e-6
+
+    def trigger_checked(self, time_s: float) -> None:
+        self._trigger_checked_s = time_s
+
+    def note_new_ground(
+        self, observation: Observation, path: GlobalPath, agent_xy_m: tuple[float, float]
+    ) -> None:
+        """Bring the next replan forward as far as the newly seen cells call for."""
+        if self.due_s is None:  # the periodic replan picks up shortcuts
+            self.due_s = self.planned_at_s + self.settings.periodic_replan_s
+        nearest_m = self._nearest_contradiction_m(observation, path, agent_xy_m)
+        if nearest_m is None:
+            return
+        cfg = self.settings
+        if nearest_m <= cfg.urgent_change_distance_m:
+            self.due_s = -math.inf  # replan at once
+        else:
+            # a contradiction far ahead leaves the path's first part valid: the agent walks
+            # on a little longer before paying for a replan
+            far = nearest_m > cfg.far_change_distance_m
+            wait_s = cfg.far_replan_interval_s if far else cfg.min_replan_interval_s
+            self.due_s = min(self.due_s, self.planned_at_s + wait_s)
+
+    def _nearest_contradiction_m(
+        self, observation: Observation, path: GlobalPath, agent_xy_m: tuple[float, float]
+    ) -> float | None:
+        """How far from the agent the nearest newly seen cell is that contradicts the path
+        left (in its corridor, within ``path_watch_m`` of it, not of a free label)."""
+        rows_slice, cols_slice = observation.window
+        new_r, new_c = np.nonzero(observation.newly_seen)
+        new_r = new_r + rows_slice.start
+        new_c = new_c + cols_slice.start
+        labels = self._agent_map.labels_of_cells(new_r, new_c)
+        suspect = ~np.isin(labels, self._free_labels)
+        if not suspect.any():
+            return None
+        xs, ys = self._ground_map.cell_centre(new_r[suspect], new_c[suspect])
+        in_corridor = ~path.corridor.blocked_at(xs, ys)
+        if not in_corridor.any():
+            return None
+        points = np.stack([xs[in_corridor], ys[in_corridor]], axis=1)
+        left = remaining_path(path.smoothed_xy_m, agent_xy_m)
+        on_path = distance_to_polyline(points, left) <= self.settings.path_watch_m
+        if not on_path.any():
+            return None
+        x_m, y_m = agent_xy_m
+        close = np.hypot(points[on_path, 0] - x_m, points[on_path, 1] - y_m)
+        return float(close.min())
