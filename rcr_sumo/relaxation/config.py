@@ -16,16 +16,11 @@ from dataclasses import dataclass, field
 
 from rcr_sumo.errors import InputError
 from rcr_sumo.relaxation.commonsense import CommonsenseSource, PaperScores
+from rcr_sumo.relaxation.methods import METHOD_CLASSES
 from rcr_sumo.relaxation.scores import PAPER_WEIGHT, Scoring, weight_for_crossover
 
-METHODS = ("reactive", "zero", "full", "random", "distance-only", "commonsense-only")
+METHODS = tuple(METHOD_CLASSES)  # what each one does: rcr_sumo.relaxation.methods
 DEFAULT_THRESHOLD_M = 10.0
-
-SCORING_OF_METHOD = {
-    "reactive": Scoring.COMBINED,
-    "distance-only": Scoring.DISTANCE_ONLY,
-    "commonsense-only": Scoring.COMMONSENSE_ONLY,
-}
 
 
 @dataclass(frozen=True)
@@ -85,11 +80,11 @@ class RelaxationConfig:
 
     @property
     def uses_scores(self) -> bool:
-        return self.method in SCORING_OF_METHOD
+        return METHOD_CLASSES[self.method].scoring is not None
 
     @property
     def scoring(self) -> Scoring:
-        return SCORING_OF_METHOD.get(self.method, Scoring.COMBINED)
+        return METHOD_CLASSES[self.method].scoring or Scoring.COMBINED
 
     def weight_for_map(self, map_size_m: float) -> float:
         """Eq. 5's ``w`` on a map of size ``l = map_size_m``."""

@@ -30,7 +30,8 @@ detour stands; a candidate counts only if the relaxed task's plan passes through
 (relaxing a lawn whose edge the unchanged route brushes would be a violation for a corner
 cut). Candidates found useless are not tried again until the agent has moved a few
 metres, its map has grown, or the relaxed set has changed. ``random`` relaxes a random
-candidate either way (the baseline).
+candidate either way (the baseline). Where the methods differ, the episode's
+:class:`~rcr_sumo.relaxation.methods.RelaxationMethod` answers.
 """
 
 from __future__ import annotations
@@ -44,9 +45,17 @@ import numpy as np
 from rcr_sumo.ltl import Formula, to_buchi
 from rcr_sumo.planning.global_path import CostMapConfig
 from rcr_sumo.planning.route import plan_route
+from rcr_sumo.planning.task_policy import PlanContext
 from rcr_sumo.relaxation.config import RelaxationConfig
-from rcr_sumo.relaxation.rewrite import drop_constraints, negative_occurrences, relax_regions
-from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate, manhattan_m, score_arrays
+from rcr_sumo.relaxation.methods import METHOD_CLASSES, Chooser
+from rcr_sumo.relaxation.rewrite import negative_occurrences, relax_regions
+from rcr_sumo.relaxation.scores import (
+    Candidate,
+    ScoredCandidate,
+    Scoring,
+    manhattan_m,
+    score_arrays,
+)
 
 # Ground classes a task may forbid; a constraint on another proposition (e.g. ``goal``) is
 # not a region class and is never relaxed.
@@ -132,7 +141,7 @@ class RelaxationPolicy:
     relaxed: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self._rng = np.random.default_rng(self.config.seed)
+        self._method = METHOD_CLASSES[self.config.method].for_config(self.config)
         # tried and did not shorten the walk: region -> (x, y, relaxations made) at the time
         self._useless: dict[str, tuple[float, float, int]] = {}
         self._classes = constrained_classes(self.original_task)
@@ -150,21 +159,21 @@ class RelaxationPolicy:
 
     def initial_task(self) -> Formula:
         """The task the episode starts with: the original, or (``full``) none of its constraints."""
-        if self.config.method == "full":
-            return drop_constraints(self.original_task, self._classes)
-        return self.original_task
+        return self._method.initial_task(self.original_task, self._classes)
 
     def triggered(self, d_robot_m: float, d_min_m: float) -> bool:
         """Eq. 2."""
         return d_robot_m > d_min_m + self.config.threshold_m
 
-    def revise(self, context) -> Formula | None:
-        """After a plan: a relaxed task if Eq. 2 fires and a candidate is left, else None.
+    def revise(self, context: PlanContext) -> Formula | None:
+        """After a plan: a relaxed task if the method relaxes, Eq. 2 fires and a candidate is
+        left, else None (the :class:`~rcr_sumo.planning.task_policy.TaskPolicy` hook)."""
+        return self._method.revise(self, context)
 
-        ``context`` is the navigator's plan context (the task, the plan and its path, the
-        transition system, the agent's and the goal's positions, the time).
-        """
-        if self.config.method in ("zero", "full") or context.goal_xy_m is None:
+    def relax_if_triggered(self, context: PlanContext, choose: Chooser) -> Formula | None:
+        """What the relaxing methods share: Eq. 2, the frontier, the rewrite, the log;
+        ``choose`` picks the candidate (the method's part)."""
+        if context.goal_xy_m is None:
             return None
         if len(self.relaxed) >= self.config.max_relaxations:
             return None
@@ -175,11 +184,9 @@ class RelaxationPolicy:
         rows = self._frontier(context, self._candidate_rows(context.transition_system.region_map))
         if rows.size == 0:
             return None
-        chosen, considered = self._choose(rows, context.goal_xy_m)
-        if not math.isinf(d_robot) and self.config.method != "random":
-            chosen = self._first_that_shortens(context, considered, d_robot)
-            if chosen is None:
-                return None
+        chosen, considered = choose(self, context, rows, d_robot)
+        if chosen is None:
+            return None
         relaxed_task = self._task_with(chosen)
         self.relaxed.append(chosen.region)
         self._relaxed_by_label.setdefault(chosen.label, []).append(chosen.region)
@@ -199,7 +206,9 @@ class RelaxationPolicy:
         )
         return relaxed_task
 
-    def _first_that_shortens(self, context, ranked, d_robot_m: float) -> Candidate | None:
+    def first_that_shortens(
+        self, context: PlanContext, ranked: list[ScoredCandidate], d_robot_m: float
+    ) -> Candidate | None:
         """The best-ranked of the top candidates whose relaxation shortens the walk.
 
         A candidate the relaxed task's plan does not pass through is no use, and its grid
@@ -276,7 +285,7 @@ class RelaxationPolicy:
             return np.arange(names.size)
         return np.flatnonzero(~np.isin(names, np.array(self.relaxed, dtype=object)))
 
-    def _frontier(self, context, rows: np.ndarray) -> np.ndarray:
+    def _frontier(self, context: PlanContext, rows: np.ndarray) -> np.ndarray:
         """The candidate rows on the frontier of what the agent can reach now.
 
         Walking from the agent's region through regions the task allows (unconstrained,
@@ -309,20 +318,23 @@ class RelaxationPolicy:
         candidates = self._candidate_table(ts.region_map)[0]
         return [candidates[i] for i in self._candidate_rows(ts.region_map)]
 
-    def _choose(
-        self, rows: np.ndarray, goal_xy_m: tuple[float, float]
-    ) -> tuple[Candidate, list[ScoredCandidate]]:
-        """The best candidate, and the best few scored (enough for the log and the trials)."""
+    def candidate(self, row: int) -> Candidate:
+        """The candidate in ``row`` of the current candidate table."""
+        return self._table[0][row]
+
+    def ranked(
+        self, rows: np.ndarray, goal_xy_m: tuple[float, float], scoring: Scoring
+    ) -> list[ScoredCandidate]:
+        """The best few candidates of ``rows`` by ``scoring``, best first (enough for the log
+        and the trials)."""
         candidates, names, centres, s_c = self._table
-        if self.config.method == "random":
-            return candidates[int(rows[int(self._rng.integers(rows.size))])], []
         d_m, s_d, s_s, rank = score_arrays(
             centres[rows],
             s_c[rows],
             goal_xy_m,
             self.map_size_m,
             self._weight,
-            self.config.scoring,
+            scoring,
             self.config.manhattan_angle_rad,
         )
         # only the top k are ordered: by (-rank, region name), as sorting them all would
@@ -342,10 +354,10 @@ class RelaxationPolicy:
             )
             for i in top
         ]
-        return considered[0].candidate, considered
+        return considered
 
 
-def planned_distance_m(context) -> float:
+def planned_distance_m(context: PlanContext) -> float:
     """``d_robot``: the length of the planned path to the goal; inf when there is none."""
     if not context.plan.found or context.path is None or not context.path.found:
         return math.inf

@@ -1,0 +1,140 @@
+"""The relaxation methods (paper section 5), one class each, chosen once by name.
+
+What every method shares, the policy does (:class:`~rcr_sumo.relaxation.policies.
+RelaxationPolicy`: the trigger, the frontier of candidates, the rewrite, the log). Where the
+methods differ, the method's class answers:
+
+- the task the episode starts with: ``full`` drops every constraint, the others keep them;
+- whether it relaxes at all: ``zero`` and ``full`` never do;
+- which candidate, once the trigger fires: ``random`` a uniformly random one (seeded);
+  ``reactive``, ``distance-only`` and ``commonsense-only`` rank the candidates by S_s, S_d
+  or S_c (Eqs. 3-5) and, when there is a plan, take the best-ranked one that shortens the
+  walk (none when none does); without a plan, the best-ranked one.
+
+:data:`METHOD_CLASSES` maps each method's name to its class.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from rcr_sumo.ltl import Formula
+from rcr_sumo.planning.task_policy import PlanContext
+from rcr_sumo.relaxation.rewrite import drop_constraints
+from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate, Scoring
+
+if TYPE_CHECKING:
+    from rcr_sumo.relaxation.config import RelaxationConfig
+    from rcr_sumo.relaxation.policies import RelaxationPolicy
+
+# The candidate to relax (None: relax nothing) and the candidates considered, best first.
+Choice = tuple[Candidate | None, list[ScoredCandidate]]
+# (policy, context, candidate table rows on the frontier, d_robot) -> choice
+Chooser = Callable[["RelaxationPolicy", PlanContext, np.ndarray, float], Choice]
+
+
+class RelaxationMethod(ABC):
+    """What one relaxation method does where methods differ (see the module docstring)."""
+
+    scoring: ClassVar[Scoring | None] = None  # how candidates are ranked; None: they are not
+
+    @classmethod
+    def for_config(cls, config: RelaxationConfig) -> RelaxationMethod:
+        """The method for one episode (``config.method`` names this class)."""
+        return cls()
+
+    def initial_task(self, original: Formula, classes: tuple[str, ...]) -> Formula:
+        """The task the episode starts with, from the original and its constrained classes."""
+        return original
+
+    @abstractmethod
+    def revise(self, policy: RelaxationPolicy, context: PlanContext) -> Formula | None:
+        """After a plan: the relaxed task, or None to keep the current one."""
+
+
+class Zero(RelaxationMethod):
+    """``zero``: never relax."""
+
+    def revise(self, policy: RelaxationPolicy, context: PlanContext) -> Formula | None:
+        return None
+
+
+class Full(Zero):
+    """``full``: every constraint dropped from the start (so none is left to relax)."""
+
+    def initial_task(self, original: Formula, classes: tuple[str, ...]) -> Formula:
+        return drop_constraints(original, classes)
+
+
+class _Relaxing(RelaxationMethod):
+    """A method that relaxes one candidate region when the trigger fires."""
+
+    def revise(self, policy: RelaxationPolicy, context: PlanContext) -> Formula | None:
+        return policy.relax_if_triggered(context, self.choose)
+
+    @abstractmethod
+    def choose(
+        self, policy: RelaxationPolicy, context: PlanContext, rows: np.ndarray, d_robot_m: float
+    ) -> Choice:
+        """Which of the candidate table's ``rows`` to relax (``d_robot_m``: inf, no plan)."""
+
+
+class RandomCandidate(_Relaxing):
+    """``random``: a uniformly random candidate, plan or not (the baseline)."""
+
+    def __init__(self, seed: int):
+        self._rng = np.random.default_rng(seed)
+
+    @classmethod
+    def for_config(cls, config: RelaxationConfig) -> RelaxationMethod:
+        return cls(config.seed)
+
+    def choose(
+        self, policy: RelaxationPolicy, context: PlanContext, rows: np.ndarray, d_robot_m: float
+    ) -> Choice:
+        return policy.candidate(int(rows[int(self._rng.integers(rows.size))])), []
+
+
+class _Ranked(_Relaxing):
+    """Ranks the candidates by :attr:`scoring`; with a plan, only one that shortens it."""
+
+    def choose(
+        self, policy: RelaxationPolicy, context: PlanContext, rows: np.ndarray, d_robot_m: float
+    ) -> Choice:
+        considered = policy.ranked(rows, context.goal_xy_m, self.scoring)
+        if math.isinf(d_robot_m):  # no plan at all: the best one
+            return considered[0].candidate, considered
+        return policy.first_that_shortens(context, considered, d_robot_m), considered
+
+
+class Reactive(_Ranked):
+    """``reactive``: the paper's method, ranking by S_s (Eq. 5)."""
+
+    scoring = Scoring.COMBINED
+
+
+class DistanceOnly(_Ranked):
+    """``distance-only``: the paper's ablation ranking by S_d (Eq. 3)."""
+
+    scoring = Scoring.DISTANCE_ONLY
+
+
+class CommonsenseOnly(_Ranked):
+    """``commonsense-only``: the paper's ablation ranking by S_c."""
+
+    scoring = Scoring.COMMONSENSE_ONLY
+
+
+METHOD_CLASSES: dict[str, type[RelaxationMethod]] = {
+    "reactive": Reactive,
+    "zero": Zero,
+    "full": Full,
+    "random": RandomCandidate,
+    "distance-only": DistanceOnly,
+    "commonsense-only": CommonsenseOnly,
+}
