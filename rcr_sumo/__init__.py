@@ -7,7 +7,7 @@ The package is laid out by pipeline stage; a stage imports only stages below it:
     maps, ltl                     (floor 1: geometry and labels, logic)
     regions, sim, recording       (floor 2: transition system, worlds, logs)
     planning, analysis            (floor 3: task plan, paths, DWA; reading logs)
-    relaxation                    (floor 4: choosing what to relax)
+    relaxation, navigation        (floor 4: choosing what to relax; the navigator's parts)
     navigator, scenario           (floor 5)
     evaluation                    (floor 6)
     cli, commands                 (floor 7)

@@ -19,8 +19,9 @@
 5. every ``trigger_check_interval_s`` between plans, shows the policy the plan again with
    the path that is left (the relaxation trigger is checked as the agent moves, not only
    when it replans);
-6. asks the crossing guard (:mod:`rcr_sumo.planning.crossing`) whether the road or
-   crosswalk ahead may be entered now; if not, the agent stops at the kerb;
+6. asks the crossing guard (:mod:`rcr_sumo.navigation.crossing_guard`, whose rules are
+   :mod:`rcr_sumo.planning.crossing`) whether the road or crosswalk ahead may be entered
+   now; if not, the agent stops at the kerb;
 7. runs the DWA against the global path and the moving obstacles and applies its command.
 
 The task is an LTL :class:`~rcr_sumo.ltl.Formula` held by the navigator; :meth:`set_task`

@@ -26,20 +26,13 @@ from rcr_sumo.sim.perception import AgentMap, Observation
 class ScheduleSettings(Protocol):
     """The intervals and distances the schedule reads (a ``NavigatorConfig`` has them)."""
 
-    @property
-    def min_replan_interval_s(self) -> float: ...
-    @property
-    def urgent_change_distance_m(self) -> float: ...
-    @property
-    def far_change_distance_m(self) -> float: ...
-    @property
-    def far_replan_interval_s(self) -> float: ...
-    @property
-    def path_watch_m(self) -> float: ...
-    @property
-    def periodic_replan_s(self) -> float: ...
-    @property
-    def trigger_check_interval_s(self) -> float: ...
+    min_replan_interval_s: float
+    urgent_change_distance_m: float
+    far_change_distance_m: float
+    far_replan_interval_s: float
+    path_watch_m: float
+    periodic_replan_s: float
+    trigger_check_interval_s: float
 
 
 class ReplanSchedule:
