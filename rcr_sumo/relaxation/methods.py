@@ -24,18 +24,19 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from rcr_sumo.ltl import Formula
-from rcr_sumo.planning.task_policy import PlanContext
 from rcr_sumo.relaxation.rewrite import drop_constraints
-from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate, Scoring
+from rcr_sumo.relaxation.scores import Scoring
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # for annotations only: the config (and the CLI) import this module
+    from rcr_sumo.planning.task_policy import PlanContext
     from rcr_sumo.relaxation.config import RelaxationConfig
     from rcr_sumo.relaxation.policies import RelaxationPolicy
+    from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate
 
-# The candidate to relax (None: relax nothing) and the candidates considered, best first.
-Choice = tuple[Candidate | None, list[ScoredCandidate]]
-# (policy, context, candidate table rows on the frontier, d_robot) -> choice
-Chooser = Callable[["RelaxationPolicy", PlanContext, np.ndarray, float], Choice]
+    # The candidate to relax (None: relax nothing) and the candidates considered, best first.
+    Choice = tuple[Candidate | None, list[ScoredCandidate]]
+    # (policy, context, candidate table rows on the frontier, d_robot) -> choice
+    Chooser = Callable[[RelaxationPolicy, PlanContext, np.ndarray, float], Choice]
 
 
 class RelaxationMethod(ABC):

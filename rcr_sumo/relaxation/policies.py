@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -47,7 +48,7 @@ from rcr_sumo.planning.global_path import CostMapConfig
 from rcr_sumo.planning.route import plan_route
 from rcr_sumo.planning.task_policy import PlanContext
 from rcr_sumo.relaxation.config import RelaxationConfig
-from rcr_sumo.relaxation.methods import METHOD_CLASSES, Chooser
+from rcr_sumo.relaxation.methods import METHOD_CLASSES
 from rcr_sumo.relaxation.rewrite import negative_occurrences, relax_regions
 from rcr_sumo.relaxation.scores import (
     Candidate,
@@ -56,6 +57,9 @@ from rcr_sumo.relaxation.scores import (
     manhattan_m,
     score_arrays,
 )
+
+if TYPE_CHECKING:
+    from rcr_sumo.relaxation.methods import Chooser
 
 # Ground classes a task may forbid; a constraint on another proposition (e.g. ``goal``) is
 # not a region class and is never relaxed.
