@@ -1,10 +1,13 @@
 """Reading episode logs back, including logs a crash cut short.
 
-The reader streams the file front to back (``mcap.stream_reader.StreamReader``, told to
-skip index records and to hand over chunks whole), never seeking to the summary, so a file
-without footer (a crash mid-write) is read up to the last whole chunk; where the bytes stop
-making sense the read stops and the log is marked damaged. Not-MCAP files, MCAP files of
-other programs (no ``rcr_sumo.episode`` metadata) and logs of a newer log format raise
+Only mcap's public reader API is used. A closed log (footer and summary written) is read
+through its summary: the metadata and the chunks at the offsets its indexes give, so the
+per-chunk message indexes between them are never parsed (they were a third of the reading
+time). A log without a usable summary (a crash mid-write) is streamed front to back with
+``StreamReader`` up to the last whole chunk; where the bytes stop making sense the read
+stops and the log is marked damaged. Inside a chunk, messages on unwanted topics (the
+per-step scenes) are skipped by offset, undecoded. Not-MCAP files, MCAP files of other
+programs (no ``rcr_sumo.episode`` metadata) and logs of a newer log format raise
 :class:`RecordingError`; everything else is returned, complete or not, as an
 :class:`EpisodeLog`.
 """
@@ -22,8 +25,10 @@ from typing import IO, Any, NamedTuple
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import InvalidMagic
 from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, get_chunk_data_stream
+from mcap.summary import Summary
 
 from rcr_sumo.errors import RecordingError
 from rcr_sumo.recording import schemas as S
@@ -141,32 +146,7 @@ def _chunk_contents(chunk: Chunk, wanted: set[int], keep_topic: Callable[[str], 
     return out
 
 
-# Index and summary records: a streaming read needs none of them, and parsing a message
-# index entry by entry was a third of the reading time.
-_SKIPPED_OPCODES = frozenset(
-    {
-        Opcode.MESSAGE_INDEX,
-        Opcode.CHUNK_INDEX,
-        Opcode.ATTACHMENT_INDEX,
-        Opcode.METADATA_INDEX,
-        Opcode.STATISTICS,
-        Opcode.SUMMARY_OFFSET,
-    }
-)
-
-
-class _SkimmingReader(StreamReader):
-    """mcap's StreamReader, reading past index records without parsing them.
-
-    Overrides ``_read_record`` (mcap 1.x): returning None after consuming the body is what
-    StreamReader itself does for record types it does not know.
-    """
-
-    def _read_record(self, opcode: int, length: int):
-        if opcode in _SKIPPED_OPCODES:
-            self._stream.read(length)
-            return None
-        return super()._read_record(opcode, length)
+_RECORD_SIZE_LIMIT = 1 << 30  # a longer record in a log is damage, not a record to load
 
 
 def _note_channel(record: Any, wanted: set[int], keep_topic: Callable[[str], bool]) -> None:
@@ -174,13 +154,70 @@ def _note_channel(record: Any, wanted: set[int], keep_topic: Callable[[str], boo
         wanted.add(record.id)
 
 
+@dataclass
+class _ReadState:
+    """What a read found out besides its records (one per read, never shared)."""
+
+    damage: str | None = None
+    closed: bool = False  # the footer was reached
+
+
+def _summary(stream: IO[bytes]) -> Summary | None:
+    """The log's summary if it has one that indexes its chunks and metadata; None for a
+    log cut before its footer (or with a summary that cannot be read: stream it then)."""
+    try:
+        stream.seek(0)
+        summary = SeekingReader(stream, record_size_limit=_RECORD_SIZE_LIMIT).get_summary()
+    except Exception:  # noqa: BLE001 - any unreadable summary means: read the file in order
+        return None
+    if summary is None or not summary.chunk_indexes or not summary.metadata_indexes:
+        return None
+    return summary
+
+
+def _record_at(stream: IO[bytes], offset: int) -> Any:
+    """The one record at ``offset`` (a chunk stays whole), as mcap's SeekingReader reads one."""
+    stream.seek(offset)
+    reader = StreamReader(
+        stream, skip_magic=True, emit_chunks=True, record_size_limit=_RECORD_SIZE_LIMIT
+    )
+    return next(reader.records)
+
+
+def _indexed(stream: IO[bytes], summary: Summary, state: _ReadState) -> Iterator[Any]:
+    """A closed log's records through its summary: metadata, schemas and channels, then
+    the chunks in file order; the message indexes between the chunks are never read."""
+    for index in sorted(summary.metadata_indexes, key=lambda i: i.offset):
+        yield _record_at(stream, index.offset)
+    yield from summary.schemas.values()
+    yield from summary.channels.values()
+    for index in sorted(summary.chunk_indexes, key=lambda i: i.chunk_start_offset):
+        chunk = _record_at(stream, index.chunk_start_offset)
+        if not isinstance(chunk, Chunk):
+            raise ValueError(f"the chunk index points at a {type(chunk).__name__}")
+        yield chunk
+    state.closed = True
+
+
+def _streamed(stream: IO[bytes], state: _ReadState) -> Iterator[Any]:
+    """A log's records front to back (index records are parsed and passed over)."""
+    stream.seek(0)
+    reader = StreamReader(stream, emit_chunks=True, record_size_limit=_RECORD_SIZE_LIMIT)
+    for record in reader.records:
+        if isinstance(record, Footer):
+            state.closed = True
+        yield record
+
+
 def _records(
-    stream: IO[bytes], keep_topic: Callable[[str], bool]
-) -> tuple[Iterator[Any], Callable[[], str | None]]:
+    stream: IO[bytes], keep_topic: Callable[[str], bool], *, use_summary: bool = True
+) -> tuple[Iterator[Any], _ReadState]:
     """Records of a stream (messages only on kept topics, as :class:`RawMessage`), stopping
-    quietly at damage; the second item tells the damage, if any."""
-    damage: list[str] = []
+    quietly at damage; the state tells the damage, if any, and whether the footer came."""
+    state = _ReadState()
     wanted: set[int] = set()
+    summary = _summary(stream) if use_summary else None
+    source = _indexed(stream, summary, state) if summary else _streamed(stream, state)
 
     def decode(record: Any) -> list:
         if isinstance(record, Chunk):
@@ -196,30 +233,26 @@ def _records(
         # Chunks are checked against their CRC in _chunk_contents (a chunk a crash or a disk
         # damaged must not decode into wrong messages); the whole-stream CRC is not kept,
         # because the recorder writes no data-section CRC to compare it with.
-        reader = _SkimmingReader(
-            stream, emit_chunks=True, validate_crcs=False, record_size_limit=1 << 30
-        )
-        records = reader.records
         count = 0
         while True:
             try:
-                items = decode(next(records))
+                items = decode(next(source))
             except StopIteration:
                 return
             except InvalidMagic:
                 if count == 0:
                     raise
-                damage.append("file is cut after its footer")
+                state.damage = "file is cut after its footer"
                 return
             except Exception as error:  # noqa: BLE001 - any garbage in a crashed file ends the read
                 offset = _tell(stream)
                 what = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
-                damage.append(f"log is cut or damaged near byte {offset} ({what})")
+                state.damage = f"log is cut or damaged near byte {offset} ({what})"
                 return
             count += 1
             yield from items
 
-    return generate(), lambda: damage[0] if damage else None
+    return generate(), state
 
 
 def _tell(stream: IO[bytes]) -> int | str:
@@ -286,13 +319,12 @@ def read_episode_log(path: str | Path, *, extra_topics: Iterable[str] = ()) -> E
 
 
 def _read(path: Path, stream: IO[bytes], wanted: frozenset[str]) -> EpisodeLog:
-    records, damage = _records(stream, wanted.__contains__)
+    records, state = _records(stream, wanted.__contains__)
     metadata: dict[str, dict[str, str]] = {}
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, str]] = {}  # id -> (topic, schema name)
     by_topic: dict[str, list[dict]] = {}
     other: list[DecodedMessage] = []
-    closed = False
     undecodable = 0
     try:
         for record in records:
@@ -314,11 +346,9 @@ def _read(path: Path, stream: IO[bytes], wanted: frozenset[str]) -> EpisodeLog:
                 schemas[record.id] = record.name
             elif kind is Metadata:
                 metadata[record.name] = dict(record.metadata)
-            elif kind is Footer:
-                closed = True
     except InvalidMagic:
         raise RecordingError(f"{path} is not an MCAP file (not an rcr-sumo episode log)") from None
-    problem = damage()
+    problem = state.damage
     episode = _episode_metadata(path, metadata, problem)
     if undecodable:
         note = f"{undecodable} messages were not valid JSON"
@@ -334,7 +364,7 @@ def _read(path: Path, stream: IO[bytes], wanted: frozenset[str]) -> EpisodeLog:
         plans=by_topic.get(S.PLAN.topic, []),
         logs=by_topic.get(S.LOG.topic, []),
         result=results[-1] if results else None,
-        closed=closed,
+        closed=state.closed,
         damage=problem,
         other=other,
     )
@@ -371,7 +401,7 @@ def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
     path = Path(path)
     with open(path, "rb") as stream:
         _check_magic(path, stream)
-        records, _ = _records(stream, lambda topic: False)
+        records, _ = _records(stream, lambda topic: False, use_summary=False)
         metadata = {}
         for record in records:
             if isinstance(record, Metadata):

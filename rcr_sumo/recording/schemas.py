@@ -16,12 +16,14 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
+from mcap.well_known import MessageEncoding, SchemaEncoding
+
 # Version of the log layout (topics, project schemas, metadata names). Bump it when a
 # reader of the old layout would misread the new one; the reader refuses newer versions.
 LOG_FORMAT_VERSION = 1
 
-MESSAGE_ENCODING = "json"
-SCHEMA_ENCODING = "jsonschema"
+MESSAGE_ENCODING = MessageEncoding.JSON  # "json" in the MCAP format registry
+SCHEMA_ENCODING = SchemaEncoding.JSONSchema  # "jsonschema"
 WORLD_FRAME = "world"  # SUMO's x/y frame, the semantic map's frame
 AGENT_FRAME = "agent"
 

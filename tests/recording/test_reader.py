@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import pytest
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
+from mcap.records import MessageIndex
 from mcap.writer import Writer
 
 from rcr_sumo.errors import RecordingError
@@ -66,6 +69,38 @@ def test_garbage_in_the_middle_stops_the_read_there(tmp_path, long_log):
     log = read_episode_log(bad)
     assert not log.complete and log.damage
     assert 0 < len(log.steps) < 300
+
+
+def _without_summary(data: bytes) -> bytes:
+    """The same log with its footer saying "no summary" (summary start 0): a valid MCAP
+    file that a reader can only stream front to back."""
+    footer = len(data) - 8 - 29  # the footer record (opcode, length, three fields), then magic
+    assert data[footer] == Opcode.FOOTER
+    summary_start = footer + 9
+    return data[:summary_start] + bytes(8) + data[summary_start + 8 :]
+
+
+def test_a_closed_log_reads_the_same_through_its_summary_or_front_to_back(tmp_path, long_log):
+    streamed = tmp_path / "streamed.mcap"
+    streamed.write_bytes(_without_summary(long_log.read_bytes()))
+    with open(streamed, "rb") as stream:
+        assert make_reader(stream).get_summary() is None
+    for extra in ((), ("/agent/pose",)):
+        indexed_log = read_episode_log(long_log, extra_topics=extra)
+        streamed_log = read_episode_log(streamed, extra_topics=extra)
+        assert indexed_log.complete and streamed_log.complete
+        assert replace(streamed_log, file=long_log) == indexed_log
+    assert len(indexed_log.steps) == 300 and indexed_log.other
+
+
+def test_a_closed_log_is_read_without_parsing_its_message_indexes(long_log, monkeypatch):
+    # Parsing them entry by entry was a third of the reading time.
+    def refuse(stream):
+        raise AssertionError("a message index was parsed")
+
+    monkeypatch.setattr(MessageIndex, "read", staticmethod(refuse))
+    log = read_episode_log(long_log)
+    assert log.complete and len(log.steps) == 300
 
 
 def test_a_crashed_writer_leaves_a_partial_file_that_reads_as_incomplete(tmp_path):
