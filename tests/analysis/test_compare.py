@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.stats import norm
 
 from rcr_sumo.analysis.compare import (
     COLLISION,
@@ -57,6 +58,33 @@ def test_wilson_interval_is_the_score_test_inversion(case):
     assert low == pytest.approx(want_low, abs=1e-9)
     assert high == pytest.approx(want_high, abs=1e-9)
     assert 0.0 <= low <= k / n <= high <= 1.0
+
+
+def _wilson_closed_form(k: int, n: int, confidence: float) -> tuple[float, float]:
+    """The interval as rcr-sumo computed it before scipy did (centre and half-width)."""
+    z = float(norm.ppf(0.5 + confidence / 2))
+    p = k / n
+    denominator = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denominator
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
+    low = 0.0 if k == 0 else max(0.0, centre - half)
+    high = 1.0 if k == n else min(1.0, centre + half)
+    return low, high
+
+
+def _many_counts():
+    """Every k of every n up to 30, and k spread over larger n (scipy's test is ~2 ms)."""
+    small = [(k, n) for n in range(1, 31) for k in range(n + 1)]
+    large = [(k, n) for n in (47, 100, 333, 1000, 5000) for k in {0, 1, 2, n // 3, n - 1, n}]
+    return small + large
+
+
+def test_wilson_interval_agrees_with_the_closed_form_it_replaced():
+    for confidence in (0.9, 0.95, 0.99):
+        for k, n in _many_counts():
+            low, high = wilson_interval(k, n, confidence)
+            want_low, want_high = _wilson_closed_form(k, n, confidence)
+            assert abs(low - want_low) <= 1e-12 and abs(high - want_high) <= 1e-12, (k, n)
 
 
 def test_wilson_interval_by_hand_and_bad_input():

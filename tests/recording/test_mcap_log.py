@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from jsonschema import Draft202012Validator
 from mcap.reader import make_reader
 
 from rcr_sumo import __version__
@@ -18,7 +19,6 @@ from rcr_sumo.recording import schemas as S
 from rcr_sumo.recording.mcap_log import EpisodeRecorder, cell_runs
 from rcr_sumo.recording.reader import iter_messages, read_episode_log
 from tests.recording import logmaker
-from tests.recording.schema_check import errors
 
 EXPECTED_CHANNELS = {
     "/agent/pose": "foxglove.PoseInFrame",
@@ -65,10 +65,15 @@ def test_the_file_is_a_finished_mcap_with_the_expected_channels(full_log):
 def test_every_message_validates_against_its_schema_in_the_file(full_log):
     stream, reader = _summary_reader(full_log)
     seen = set()
+    validators = {}
     with stream:
         for schema, channel, message in reader.iter_messages():
+            if schema.id not in validators:
+                schema_dict = json.loads(schema.data)
+                Draft202012Validator.check_schema(schema_dict)  # the schema itself is valid
+                validators[schema.id] = Draft202012Validator(schema_dict)
             body = json.loads(message.data)
-            problems = errors(body, json.loads(schema.data))
+            problems = [error.message for error in validators[schema.id].iter_errors(body)]
             assert not problems, f"{channel.topic}: {problems[:3]}"
             seen.add(channel.topic)
     assert seen == set(EXPECTED_CHANNELS)
