@@ -14,6 +14,7 @@ import pandas as pd
 
 from rcr_sumo.analysis.tables import method_rank, table1
 from rcr_sumo.errors import RcrError
+from rcr_sumo.files import atomic_write
 from rcr_sumo.maps.nets import resolve_net
 from rcr_sumo.maps.rasterise import cached_semantic_map
 from rcr_sumo.maps.render import draw_scale_bar, draw_semantic_map
@@ -37,9 +38,8 @@ def _pyplot():
 
 def _save(fig, output: Path) -> Path:
     output.parent.mkdir(parents=True, exist_ok=True)
-    partial = output.with_name(f".{output.stem}.partial.png")
-    fig.savefig(partial, dpi=120)
-    partial.replace(output)  # a reader never sees half a PNG
+    with atomic_write(output) as stream:  # a reader never sees half a PNG
+        fig.savefig(stream, format="png", dpi=120)
     return output
 
 

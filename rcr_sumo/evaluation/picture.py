@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rcr_sumo.files import atomic_write
 from rcr_sumo.maps.render import (
     draw_credit,
     draw_scale_bar,
@@ -86,9 +87,8 @@ def draw_episode(
         fig.tight_layout()
         output = Path(output)
         output.parent.mkdir(parents=True, exist_ok=True)
-        partial = output.with_name(f".{output.stem}.partial.png")
-        fig.savefig(partial, dpi=130)
-        partial.replace(output)
+        with atomic_write(output) as stream:
+            fig.savefig(stream, format="png", dpi=130)
     finally:
         plt.close(fig)
     return output

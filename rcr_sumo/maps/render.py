@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from rcr_sumo.errors import InputError
+from rcr_sumo.files import atomic_write
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 
 LABEL_COLOURS = {
@@ -141,9 +142,8 @@ def render_semantic_map(
         draw_credit(fig, credit)
         fig.tight_layout()
         output.parent.mkdir(parents=True, exist_ok=True)
-        partial = output.with_name(f".{output.stem}.partial{output.suffix}")
-        fig.savefig(partial, dpi=dpi)
-        partial.replace(output)
+        with atomic_write(output) as stream:
+            fig.savefig(stream, format=output.suffix[1:].lower(), dpi=dpi)
     finally:
         plt.close(fig)
     return output

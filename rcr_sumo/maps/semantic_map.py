@@ -16,8 +16,6 @@ Conventions (every stage relies on them):
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
@@ -25,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from rcr_sumo.errors import MapError
+from rcr_sumo.files import atomic_write
 
 FORMAT_VERSION = 1
 
@@ -168,19 +167,8 @@ class SemanticMap:
         arrays = {"labels": self.labels, "header": np.array(json.dumps(header))}
         if self.segments is not None:
             arrays["segments"] = self.segments
-        # A file of its own per writer: the workers of a batch on a fresh clone all cache the
-        # same map at once, and with one shared ".partial" name the second rename failed.
-        handle, partial = tempfile.mkstemp(
-            dir=path.parent, prefix=f".{path.name}.", suffix=".partial"
-        )
-        try:
-            with os.fdopen(handle, "wb") as out:
-                np.savez_compressed(out, **arrays)
-            os.chmod(partial, 0o644)  # mkstemp's 0600 would hide the cache from other users
-            os.replace(partial, path)  # never leave a half-written map under the real name
-        except BaseException:
-            Path(partial).unlink(missing_ok=True)
-            raise
+        with atomic_write(path) as out:  # the workers of a batch cache one map at once
+            np.savez_compressed(out, **arrays)
         return path
 
     @classmethod

@@ -14,8 +14,9 @@ the log beside it, and that log is about to be replaced.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
+
+from rcr_sumo.files import atomic_write
 
 CRASH_NOTE_SUFFIX = ".crash.json"
 _LOG_SUFFIXES = (".mcap.partial", ".mcap")
@@ -40,9 +41,8 @@ def write_crash_note(log_path: str | Path, reason: str, **details) -> Path:
     """
     path = crash_note_path(log_path)
     note = {"reason": " ".join(reason.split()), "log": Path(log_path).name, **details}
-    temporary = path.with_name(f".{path.name}.tmp")
-    temporary.write_text(json.dumps(note, indent=1) + "\n")
-    os.replace(temporary, path)  # never a half-written note under the final name
+    with atomic_write(path, "w") as stream:  # never a half-written note under the final name
+        stream.write(json.dumps(note, indent=1) + "\n")
     return path
 
 
