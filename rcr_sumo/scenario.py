@@ -132,19 +132,21 @@ class Scenario:
         automaton = to_buchi(self.task)
         return bool(automaton.successors(automaton.initial, frozenset({label.key})))
 
-    def semantic_map(self) -> SemanticMap:
-        """The net's semantic map (cached next to the net); a net that cannot be read is
-        this scenario's error."""
+    def semantic_map(self, cache_dir: Path | None = None) -> SemanticMap:
+        """The net's semantic map (cached under ``cache_dir``, see rcr_sumo.caches); a net
+        that cannot be read is this scenario's error."""
         try:
-            return cached_semantic_map(self.net, self.resolution_m)
+            return cached_semantic_map(self.net, self.resolution_m, cache_dir)
         except RcrError as error:
             raise ScenarioError(f"{self.path}: scenario.net: {error}") from None
 
-    def check_on_map(self, episodes: tuple[int, ...] = (0,)) -> SemanticMap:
+    def check_on_map(
+        self, episodes: tuple[int, ...] = (0,), cache_dir: Path | None = None
+    ) -> SemanticMap:
         """Every check that needs the map, in the caller's process before any worker:
         the net reads, start and goal are on walkable ground the task allows, and the
         sampler finds endpoints for ``episodes``."""
-        semantic = self.semantic_map()
+        semantic = self.semantic_map(cache_dir)
         self.check_against(semantic)
         for episode in episodes:
             try:

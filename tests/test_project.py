@@ -15,6 +15,8 @@ PACKAGE = REPO_ROOT / "rcr_sumo"
 FLOORS = {
     "errors": -1,  # the exception family: below everything
     "sumo_tools": 0,
+    "files": 0,  # atomic_write: every floor writes files
+    "caches": 0,  # the cache root: maps, the SUMO bridge and the commands use it
     "maps": 1,
     "ltl": 1,
     "recording": 2,

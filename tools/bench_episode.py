@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 from rcr_sumo.analysis.load import load_logs
+from rcr_sumo.caches import cache_root
 from rcr_sumo.evaluation import episode as episode_module
 from rcr_sumo.evaluation.episode import EpisodeRequest, prepare_traffic, run_episode
 from rcr_sumo.scenario import load_scenario
@@ -71,13 +72,11 @@ def recorded_commands(log_path: str) -> list[tuple[float, float]]:
     return list(zip(steps["v_mps"].astype(float), steps["omega_radps"].astype(float), strict=True))
 
 
-def traffic_only(scenario_path: str, output_dir: str, duration_s: float):
+def traffic_only(scenario_path: str, duration_s: float):
     scenario = load_scenario(scenario_path)
-    traffic = prepare_traffic(scenario, Path(output_dir))
+    traffic = prepare_traffic(scenario, cache_root())  # the episodes' traffic and net
     config = SumoConfig(step_length_s=scenario.step_length_s, seed=scenario.seed)
-    return run_traffic_only(
-        scenario.net.net_path, traffic, duration_s, config, cache_dir=Path(output_dir) / "sumo"
-    )
+    return run_traffic_only(scenario.net.net_path, traffic, duration_s, config)
 
 
 def with_time_limit(scenario_path: str, duration_s: float, folder: Path) -> str:
@@ -160,7 +159,7 @@ def _episode_cells(args, scenario_path: str, episode: int, folder: Path) -> list
             return [str(episode), f"worker failed: {ran.failure}"]
         episodes.append(ran)
         outcome = ran.value
-        alones.append(run_in_worker(traffic_only, scenario_path, str(out), outcome.time_s).value)
+        alones.append(run_in_worker(traffic_only, scenario_path, outcome.time_s).value)
         if not floor:
             continue
         if replay_inputs is None:

@@ -22,6 +22,8 @@ import numpy as np
 
 from rcr_sumo.analysis.load import load_logs
 from rcr_sumo.analysis.tables import table1
+from rcr_sumo.maps.nets import resolve_net
+from rcr_sumo.maps.rasterise import cached_semantic_map
 from rcr_sumo.maps.semantic_map import SemanticMap
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
 
@@ -151,7 +153,7 @@ def write_episode(
 
 
 def _map(name: str) -> SemanticMap:
-    return SemanticMap.load(REPO / "nets" / name / f"{name}.semantic-0.5m.npz")
+    return cached_semantic_map(resolve_net(REPO / "nets" / name), 0.5)
 
 
 def main() -> None:

@@ -85,16 +85,17 @@ def figure7(table: pd.DataFrame, map_name: str, output: str | Path) -> Path:
         plt.close(fig)
 
 
-def map_for(map_name: str) -> SemanticMap | None:
-    """The semantic map of a net in ``nets/`` (rasterised once, then cached), or None when
-    that net is not on this machine (logs analysed away from the checkout)."""
+def map_for(map_name: str, cache_dir: Path | None = None) -> SemanticMap | None:
+    """The semantic map of a net in ``nets/`` (rasterised once, then cached under
+    ``cache_dir``), or None when that net is not on this machine (logs analysed away from
+    the checkout)."""
     for nets_dir in NETS_DIRS:
         try:
             net = resolve_net(map_name, nets_dir=nets_dir)
         except RcrError:
             continue
         try:
-            return cached_semantic_map(net)
+            return cached_semantic_map(net, cache_dir=cache_dir)
         except RcrError:
             return None
     return None
@@ -196,7 +197,12 @@ def success_over_time(episodes: pd.DataFrame, map_name: str, output: str | Path)
 
 
 def write_plots(
-    episodes: pd.DataFrame, steps: pd.DataFrame, folder: str | Path, *, over: str = "all"
+    episodes: pd.DataFrame,
+    steps: pd.DataFrame,
+    folder: str | Path,
+    *,
+    over: str = "all",
+    cache_dir: Path | None = None,
 ) -> list[Path]:
     """``fig7-<map>.png``, ``success-time-<map>.png`` and ``trajectories-<map>.png`` per
     map, in ``folder``."""
@@ -214,7 +220,7 @@ def write_plots(
                 complete,
                 map_name,
                 folder / f"trajectories-{name}.png",
-                semantic=map_for(str(map_name)),
+                semantic=map_for(str(map_name), cache_dir),
             )
         )
     return written

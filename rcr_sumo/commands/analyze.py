@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 from typing import IO, TYPE_CHECKING
 
+from rcr_sumo.caches import add_cache_dir_option, cache_root
 from rcr_sumo.commands.output_paths import check_output_folder
 from rcr_sumo.errors import InputError
 
@@ -57,6 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the method the others are compared with, pair by pair (default: reactive); "
         "it must be one of the logs' methods",
     )
+    add_cache_dir_option(parser)  # the plots draw over the maps' semantic rasters
 
 
 def run(args: argparse.Namespace) -> int:
@@ -65,12 +67,14 @@ def run(args: argparse.Namespace) -> int:
         check_output_folder(args.csv, "--csv")
     if args.plots is not None:
         check_output_folder(args.plots, "--plots")
+    cache_dir = cache_root(args.cache_dir) if args.plots is not None else None
     analyze(
         args.logs,
         over=args.over,
         reference=args.reference,
         csv_dir=args.csv,
         plots_dir=args.plots,
+        cache_dir=cache_dir,
     )
     return 0
 
@@ -82,6 +86,7 @@ def analyze(
     reference: str | None = None,
     csv_dir: Path | None = None,
     plots_dir: Path | None = None,
+    cache_dir: Path | None = None,
     out: IO[str] | None = None,
     err: IO[str] | None = None,
 ) -> LogSet:
@@ -135,7 +140,9 @@ def analyze(
     if plots_dir is not None:
         from rcr_sumo.analysis.plots import write_plots  # matplotlib only when asked
 
-        for path in write_plots(logs.episodes, logs.steps, plots_dir, over=over):
+        for path in write_plots(
+            logs.episodes, logs.steps, plots_dir, over=over, cache_dir=cache_dir
+        ):
             print(f"wrote {path}", file=out)
     out.flush()
     return logs

@@ -13,6 +13,7 @@ import os
 import sys
 from pathlib import Path
 
+from rcr_sumo.caches import add_cache_dir_option, cache_root
 from rcr_sumo.commands.analyze import analyze
 from rcr_sumo.commands.output_paths import check_output_folder
 from rcr_sumo.errors import InputError
@@ -70,6 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help=f"wall-clock limit of one episode in seconds (default {DEFAULT_TIMEOUT_S:g})",
     )
+    add_cache_dir_option(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -92,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.timeout > 0:
         raise InputError(f"--timeout must be positive, got {args.timeout}")
     scenario = load_scenario(args.scenario)
+    cache_dir = cache_root(args.cache_dir)  # a cache that cannot be written: said here
     output_dir = args.output if args.output is not None else scenario.output_dir
     if args.output is not None:
         check_output_folder(args.output, "--output")
@@ -104,10 +107,11 @@ def run(args: argparse.Namespace) -> int:
         output_dir,
         first_episode=args.first_episode,
         pictures=args.pictures,
+        cache_dir=args.cache_dir,
     )
     # The map's checks (and the first episode's sampled endpoints) before any worker: a
     # worker would stop the batch with the same error, after the others had started.
-    scenario.check_on_map(episodes=(args.first_episode,))
+    scenario.check_on_map(episodes=(args.first_episode,), cache_dir=cache_dir)
     todo, done = split_done(jobs)
     workers = args.workers or (None if args.scheduler else os.cpu_count() or 1)
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{workers} workers"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rcr_sumo.caches import add_cache_dir_option, cache_root
 from rcr_sumo.commands.output_paths import check_output_file
 from rcr_sumo.errors import InputError
 
@@ -41,6 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="rasterise again even if a cached semantic map is up to date",
     )
+    add_cache_dir_option(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -59,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     if args.no_cache:
         semantic = rasterise_net(net_files, args.resolution)
     else:
-        semantic = cached_semantic_map(net_files, args.resolution)
+        semantic = cached_semantic_map(net_files, args.resolution, cache_root(args.cache_dir))
     render_semantic_map(semantic, output, credit=read_credit(net_files.folder))
     if args.save_map:
         semantic.save(args.save_map)

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from rcr_sumo.caches import add_cache_dir_option, cache_root
 from rcr_sumo.commands.output_paths import check_output_folder
 from rcr_sumo.errors import InputError
 from rcr_sumo.relaxation.config import METHODS
@@ -51,6 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help=f"wall-clock limit of the worker in seconds (default {DEFAULT_TIMEOUT_S:g})",
     )
+    add_cache_dir_option(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -67,16 +69,18 @@ def run(args: argparse.Namespace) -> int:
     # Every mistake in the file, its map or the output folder is reported here, before the
     # worker starts (a worker's error would come back as a crash with a traceback).
     scenario = load_scenario(args.scenario)
+    cache_dir = cache_root(args.cache_dir)
     if args.output is not None:
         check_output_folder(args.output, "--output")
     else:
         check_output_folder(scenario.output_dir, f"{scenario.path}: scenario.output")
-    scenario.check_on_map(episodes=(args.episode,))
+    scenario.check_on_map(episodes=(args.episode,), cache_dir=cache_dir)
     request = EpisodeRequest(
         scenario_path=str(args.scenario),
         episode=args.episode,
         output_dir=str(args.output) if args.output else None,
         method=args.method,
+        cache_dir=str(cache_dir),
     )
     if args.in_process:
         outcome = run_episode(request, print_progress)

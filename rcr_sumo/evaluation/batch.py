@@ -78,9 +78,13 @@ def batch_jobs(
     *,
     first_episode: int = 0,
     pictures: bool = False,
+    cache_dir: Path | None = None,
 ) -> list[BatchJob]:
     """One job per method and episode number, episode-major (so that an interrupted batch
-    has compared the methods on the episodes it reached)."""
+    has compared the methods on the episodes it reached).
+
+    ``cache_dir`` is the cache root every worker uses; None lets each worker take its own
+    (rcr_sumo.caches: a Dask worker on another machine has another home folder)."""
     if n_episodes < 1:
         raise InputError(f"--episodes must be 1 or more, got {n_episodes}")
     if first_episode < 0:
@@ -96,6 +100,7 @@ def batch_jobs(
                 method=method,
                 record=True,
                 picture=pictures,
+                cache_dir=str(Path(cache_dir).resolve()) if cache_dir is not None else None,
             )
             ident = episode_id(scenario, method, episode)
             jobs.append(BatchJob(request, scenario.name, ident, output_dir / f"{ident}.mcap"))

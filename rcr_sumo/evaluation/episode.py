@@ -22,10 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from rcr_sumo import __version__
+from rcr_sumo.caches import cache_root
 from rcr_sumo.errors import RcrError
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.nets import NetFiles, read_credit
-from rcr_sumo.maps.rasterise import cached_semantic_map, source_digest
+from rcr_sumo.maps.rasterise import cache_path, cached_semantic_map, source_digest
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig, StepReport
 from rcr_sumo.planning.global_path import CostMapConfig
@@ -51,6 +52,7 @@ class EpisodeRequest:
     scenario_path: str
     episode: int = 0
     output_dir: str | None = None  # default: the scenario's output folder
+    cache_dir: str | None = None  # default: rcr_sumo.caches.cache_root()'s choice
     method: str | None = None  # default: the scenario's relaxation method
     record: bool = True
     picture: bool = True
@@ -115,10 +117,12 @@ def episode_id(scenario: Scenario, method: str, episode: int) -> str:
     return f"{scenario.name}-{method}-{episode:04d}"
 
 
-def cached_instances(net_files: NetFiles, semantic: SemanticMap) -> SemanticMap:
-    """``split_instances`` of the net's map, cached next to its raster (seconds on a town)."""
-    path = net_files.folder / f"{net_files.name}.instances-{semantic.resolution_m:g}m.npz"
+def cached_instances(
+    net_files: NetFiles, semantic: SemanticMap, cache_dir: str | Path | None = None
+) -> SemanticMap:
+    """``split_instances`` of the net's map, cached beside its raster (seconds on a town)."""
     digest = source_digest(net_files)
+    path = cache_path(net_files, f"instances-{semantic.resolution_m:g}m.npz", cache_dir, digest)
     if path.is_file():
         try:
             cached = SemanticMap.load(path)
@@ -149,11 +153,10 @@ def planned_log_path(request: EpisodeRequest) -> Path | None:
     return _output_dir(request, scenario) / f"{ident}.mcap"
 
 
-def prepare_traffic(scenario: Scenario, output_dir: Path) -> TrafficFiles:
+def prepare_traffic(scenario: Scenario, cache_dir: Path) -> TrafficFiles:
+    """The scenario's traffic files; random traffic is generated once into ``cache_dir``."""
     if scenario.traffic.random is not None:
-        return random_traffic(
-            scenario.net.net_path, output_dir / "traffic", scenario.traffic.random
-        )
+        return random_traffic(scenario.net.net_path, cache_dir, scenario.traffic.random)
     return scenario.traffic.files or TrafficFiles()
 
 
@@ -168,12 +171,13 @@ def run_episode(
     output_dir = _output_dir(request, scenario)
     output_dir.mkdir(parents=True, exist_ok=True)
     ident = episode_id(scenario, method, request.episode)
+    cache_dir = cache_root(request.cache_dir)
 
-    semantic = cached_semantic_map(scenario.net, scenario.resolution_m)
+    semantic = cached_semantic_map(scenario.net, scenario.resolution_m, cache_dir)
     scenario.check_against(semantic)
-    instances = cached_instances(scenario.net, semantic)
+    instances = cached_instances(scenario.net, semantic, cache_dir)
     start_xy, goal_xy = scenario.endpoints(semantic, request.episode)
-    traffic = prepare_traffic(scenario, output_dir)
+    traffic = prepare_traffic(scenario, cache_dir)
     policy = RelaxationPolicy(relaxation, parse(scenario.task), max(semantic.size_m))
     robot = scenario.robot
     config = NavigatorConfig(
@@ -213,7 +217,7 @@ def run_episode(
     recorder = EpisodeRecorder(log_path, _scenario_metadata(scenario), meta) if log_path else None
     try:
         with SumoWorld(
-            scenario.net.net_path, traffic, semantic, start, sumo, cache_dir=output_dir / "sumo"
+            scenario.net.net_path, traffic, semantic, start, sumo, cache_dir=cache_dir
         ) as world:
             if request.replay_commands is None:
                 navigator = Navigator(

@@ -35,6 +35,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPolygon, Polygon
 
+from rcr_sumo.caches import cache_root
 from rcr_sumo.errors import MapError
 from rcr_sumo.maps.nets import NetFiles
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
@@ -380,6 +381,15 @@ def source_digest(net_files: NetFiles) -> str:
     return digest.hexdigest()[:16]
 
 
+def cache_path(
+    net_files: NetFiles, kind: str, cache_dir: str | Path | None, digest: str | None = None
+) -> Path:
+    """``<cache root>/<net name>-<source digest>.<kind>``: nets of one name in different
+    folders, or one net before and after an edit, never share a cache file."""
+    digest = digest if digest is not None else source_digest(net_files)
+    return cache_root(cache_dir) / f"{net_files.name}-{digest}.{kind}"
+
+
 def cached_semantic_map(
     net_files: NetFiles,
     resolution_m: float = 0.5,
@@ -387,17 +397,18 @@ def cached_semantic_map(
 ) -> SemanticMap:
     """Load the net's semantic map from the cache, rasterising (and caching) if stale.
 
-    The cache file is ``<cache_dir or net folder>/<name>.semantic-<res>m.npz``; it is used
-    only while its recorded digest matches the net and polygon files.
+    The cache file is ``<cache root>/<name>-<digest>.semantic-<res>m.npz``, the digest of
+    the net and polygon files (:func:`source_digest`), which the map records too; the root
+    is ``cache_dir`` or else :func:`rcr_sumo.caches.cache_root`'s choice.
     """
-    cache_dir = Path(cache_dir) if cache_dir is not None else net_files.folder
-    path = cache_dir / f"{net_files.name}.semantic-{resolution_m:g}m.npz"
+    digest = source_digest(net_files)
+    path = cache_path(net_files, f"semantic-{resolution_m:g}m.npz", cache_dir, digest)
     if path.is_file():
         try:
             cached = SemanticMap.load(path)
         except MapError:
             cached = None  # unreadable or of an older format: rasterise again
-        if cached is not None and cached.metadata.get("source_digest") == source_digest(net_files):
+        if cached is not None and cached.metadata.get("source_digest") == digest:
             if cached.resolution_m == resolution_m:
                 return cached
     semantic = rasterise_net(net_files, resolution_m)

@@ -60,6 +60,7 @@ from shapely import STRtree, contains_xy, prepare
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
+from rcr_sumo.caches import cache_root
 from rcr_sumo.errors import InputError, SimulationError
 from rcr_sumo.maps.semantic_map import SemanticMap
 from rcr_sumo.sim.interface import (  # unicycle_step: re-exported for older imports
@@ -704,7 +705,7 @@ class SumoWorld(UnicycleAgent):
         self._ground_map = ground_map
         self._start = start
         self.config = config
-        self._cache_dir = Path(cache_dir) if cache_dir is not None else self._net_path.parent
+        self._cache_dir = cache_root(cache_dir)
         self._geometry = geometry
         self._index: _StreetIndex | None = None
         self._open = False
@@ -1417,7 +1418,7 @@ def run_traffic_only(
     if _OPEN_SIMULATION is not None:
         raise SimulationError("a SUMO simulation is already open in this process")
     net_path = Path(net_path)
-    net = home_net(net_path, cache_dir if cache_dir is not None else net_path.parent)
+    net = home_net(net_path, cache_root(cache_dir))
     started = time.perf_counter()
     libsumo.start(sumo_command(net.path, traffic, config))
     try:

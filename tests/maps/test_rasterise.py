@@ -22,6 +22,7 @@ from rcr_sumo.maps.rasterise import (
     rasterise_elements,
     rasterise_net,
     read_net,
+    source_digest,
 )
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from tests.conftest import SHIPPED_NETS, shipped_net_files
@@ -213,8 +214,8 @@ def test_grid_has_every_label_and_local_segments():
 def test_cache_is_used_while_the_net_is_unchanged(tmp_path):
     net_files = shipped_net_files("grid")
     first = cached_semantic_map(net_files, 1.0, cache_dir=tmp_path)
-    cache_file = tmp_path / "grid.semantic-1m.npz"
-    assert cache_file.is_file()
+    cache_file = tmp_path / f"grid-{source_digest(net_files)}.semantic-1m.npz"
+    assert [p.name for p in tmp_path.iterdir()] == [cache_file.name]
     stamp = cache_file.stat().st_mtime_ns
     second = cached_semantic_map(net_files, 1.0, cache_dir=tmp_path)
     assert cache_file.stat().st_mtime_ns == stamp
@@ -224,7 +225,7 @@ def test_cache_is_used_while_the_net_is_unchanged(tmp_path):
 
 def test_a_stale_or_broken_cache_is_rebuilt(tmp_path):
     net_files = shipped_net_files("grid")
-    cache_file = tmp_path / "grid.semantic-1m.npz"
+    cache_file = tmp_path / f"grid-{source_digest(net_files)}.semantic-1m.npz"
     cache_file.write_bytes(b"not a map")
     semantic = cached_semantic_map(net_files, 1.0, cache_dir=tmp_path)
     assert SemanticMap.load(cache_file).shape == semantic.shape
