@@ -17,6 +17,7 @@ from rcr_sumo.evaluation.episode import EpisodeRequest, run_episode
 from rcr_sumo.maps.nets import resolve_net
 from rcr_sumo.maps.rasterise import cached_semantic_map
 from tests.conftest import NETS_DIR
+from tests.evaluation.test_episode import SAME_SIDE, SCENARIO
 
 
 def _listing(folder: Path) -> dict[str, int]:
@@ -146,7 +147,7 @@ def test_run_and_eval_refuse_a_cache_they_cannot_write_before_any_episode(
 ):
     (tmp_path / "a-file").write_text("")
     scenario = tmp_path / "s.toml"
-    scenario.write_text(_SCENARIO.format(net=NETS_DIR / "grid", limit=5))
+    scenario.write_text(_scenario_text(NETS_DIR / "grid", 5))
     out = tmp_path / "out"
     bad = str(tmp_path / "a-file" / "cache")
     assert main([command, str(scenario), "--cache-dir", bad, "--output", str(out)]) == 2
@@ -155,23 +156,9 @@ def test_run_and_eval_refuse_a_cache_they_cannot_write_before_any_episode(
     assert not list(out.glob("*.mcap*"))
 
 
-_SCENARIO = """
-[scenario]
-name = "readonly"
-net = "{net}"
-seed = 1
-time_limit_s = {limit}
-output = "out"
-
-[traffic]
-kind = "random"
-period_s = 4.0
-end_s = 100
-
-[agent]
-start_xy_m = [20.0, 95.8]
-goal_xy_m = [80.0, 95.8]
-"""
+def _scenario_text(net: Path, limit_s: float) -> str:
+    # the episode tests' scenario: one sidewalk of the grid town, random traffic
+    return SCENARIO.format(name="cached", net=net, seed=1, limit=limit_s, agent=SAME_SIDE)
 
 
 @pytest.mark.sumo
@@ -182,7 +169,7 @@ def test_an_episode_runs_on_a_read_only_net_folder(tmp_path):
     folder, which may be read-only (an installed package)."""
     net_folder = _copy_net("grid", tmp_path / "nets")
     scenario = tmp_path / "readonly.toml"
-    scenario.write_text(_SCENARIO.format(net=net_folder, limit=3))
+    scenario.write_text(_scenario_text(net_folder, 3))
     cache = tmp_path / "cache"
     before = _listing(net_folder)
     _read_only(net_folder)
