@@ -14,6 +14,7 @@ import pandas as pd
 
 from rcr_sumo.analysis.tables import method_rank, table1
 from rcr_sumo.errors import RcrError
+from rcr_sumo.files import atomic_write
 from rcr_sumo.maps.nets import resolve_net
 from rcr_sumo.maps.rasterise import cached_semantic_map
 from rcr_sumo.maps.render import draw_scale_bar, draw_semantic_map
@@ -37,9 +38,8 @@ def _pyplot():
 
 def _save(fig, output: Path) -> Path:
     output.parent.mkdir(parents=True, exist_ok=True)
-    partial = output.with_name(f".{output.stem}.partial.png")
-    fig.savefig(partial, dpi=120)
-    partial.replace(output)  # a reader never sees half a PNG
+    with atomic_write(output) as stream:  # a reader never sees half a PNG
+        fig.savefig(stream, format="png", dpi=120)
     return output
 
 
@@ -85,16 +85,17 @@ def figure7(table: pd.DataFrame, map_name: str, output: str | Path) -> Path:
         plt.close(fig)
 
 
-def map_for(map_name: str) -> SemanticMap | None:
-    """The semantic map of a net in ``nets/`` (rasterised once, then cached), or None when
-    that net is not on this machine (logs analysed away from the checkout)."""
+def map_for(map_name: str, cache_dir: Path | None = None) -> SemanticMap | None:
+    """The semantic map of a net in ``nets/`` (rasterised once, then cached under
+    ``cache_dir``), or None when that net is not on this machine (logs analysed away from
+    the checkout)."""
     for nets_dir in NETS_DIRS:
         try:
             net = resolve_net(map_name, nets_dir=nets_dir)
         except RcrError:
             continue
         try:
-            return cached_semantic_map(net)
+            return cached_semantic_map(net, cache_dir=cache_dir)
         except RcrError:
             return None
     return None
@@ -196,7 +197,12 @@ def success_over_time(episodes: pd.DataFrame, map_name: str, output: str | Path)
 
 
 def write_plots(
-    episodes: pd.DataFrame, steps: pd.DataFrame, folder: str | Path, *, over: str = "all"
+    episodes: pd.DataFrame,
+    steps: pd.DataFrame,
+    folder: str | Path,
+    *,
+    over: str = "all",
+    cache_dir: Path | None = None,
 ) -> list[Path]:
     """``fig7-<map>.png``, ``success-time-<map>.png`` and ``trajectories-<map>.png`` per
     map, in ``folder``."""
@@ -214,7 +220,7 @@ def write_plots(
                 complete,
                 map_name,
                 folder / f"trajectories-{name}.png",
-                semantic=map_for(str(map_name)),
+                semantic=map_for(str(map_name), cache_dir),
             )
         )
     return written
