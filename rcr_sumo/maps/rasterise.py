@@ -38,35 +38,10 @@ from shapely.geometry import LineString, MultiPolygon, Polygon
 from rcr_sumo.errors import MapError
 from rcr_sumo.maps.nets import NetFiles
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.maps.vehicle_classes import ROAD_VEHICLE_CLASSES
 
 # Lower labels are painted first; a later label overwrites an earlier one where they overlap.
 PAINT_ORDER = (Label.GRASS, Label.BUILDING, Label.ROAD, Label.SIDEWALK, Label.CROSSWALK)
-
-# Vehicle classes that make a lane a road even if pedestrians may use it too (shared space).
-MOTOR_CLASSES = frozenset(
-    {
-        "passenger",
-        "private",
-        "taxi",
-        "bus",
-        "coach",
-        "delivery",
-        "truck",
-        "trailer",
-        "motorcycle",
-        "moped",
-        "evehicle",
-        "emergency",
-        "authority",
-        "army",
-        "vip",
-        "tram",
-        "rail_urban",
-        "rail",
-        "rail_electric",
-        "rail_fast",
-    }
-)
 
 POLYGON_LABELS = {"grass": Label.GRASS, "building": Label.BUILDING}
 
@@ -87,9 +62,9 @@ class MapElement:
 
 
 def lane_label(permissions: Iterable[str]) -> Label:
-    """Sidewalk for pedestrian lanes without motor traffic, road for every other lane."""
+    """Sidewalk for pedestrian lanes no road vehicle may use, road for every other lane."""
     permissions = set(permissions)
-    if "pedestrian" in permissions and not permissions & MOTOR_CLASSES:
+    if "pedestrian" in permissions and not permissions & ROAD_VEHICLE_CLASSES:
         return Label.SIDEWALK
     return Label.ROAD
 

@@ -2,7 +2,7 @@
 
 Streets of a grid town run in two perpendicular directions; an angle taken modulo 90
 degrees names both. Each segment of a road (an edge with a lane for motor traffic, by the
-rasteriser's MOTOR_CLASSES) votes with its length for its direction; the mean is taken on
+rasteriser's ROAD_VEHICLE_CLASSES) votes with its length for its direction; the mean is taken on
 the circle of 4 x angle, where directions 90 degrees apart coincide. ``strength`` is that
 mean's length: 1 when every street runs along the grid, near 0 for a town with no
 dominant directions.
@@ -18,7 +18,7 @@ import numpy as np
 import sumolib
 
 from rcr_sumo.errors import InputError
-from rcr_sumo.maps.rasterise import MOTOR_CLASSES
+from rcr_sumo.maps.vehicle_classes import ROAD_VEHICLE_CLASSES
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ def street_grid(net_path: str | Path) -> StreetGrid:
         raise InputError(f"cannot read net {net_path}: {error}") from error
     segments = []
     for edge in net.getEdges():
-        if not any(set(lane.getPermissions()) & MOTOR_CLASSES for lane in edge.getLanes()):
+        if not any(set(lane.getPermissions()) & ROAD_VEHICLE_CLASSES for lane in edge.getLanes()):
             continue
         shape = np.asarray(edge.getShape(), float)
         if len(shape) >= 2:

@@ -62,6 +62,7 @@ from shapely.ops import unary_union
 
 from rcr_sumo.errors import InputError, SimulationError
 from rcr_sumo.maps.semantic_map import SemanticMap
+from rcr_sumo.maps.vehicle_classes import MOTOR_TRAFFIC_CLASSES
 from rcr_sumo.sim.interface import (  # unicycle_step: re-exported for older imports
     MovingObstacle,
     PedestrianSignal,
@@ -403,19 +404,10 @@ class StreetGeometry:
         )
 
 
-# vehicle classes of motor traffic: a lane allowing any of them is a road the agent is put on
-# (keepRoute 6), so that vehicles on it see the agent
-# (not the special classes: a bicycle path that also lets emergency vehicles through is
-# still no road SUMO can put a person on)
-MOTOR_CLASSES = frozenset(
-    {"passenger", "bus", "coach", "truck", "trailer", "delivery", "taxi", "motorcycle",
-     "moped", "evehicle"}
-)
-
-
 def _carries_motor_traffic(permissions) -> bool:
+    """A road the agent is put on (keepRoute 6), so that vehicles on it see the agent."""
     permissions = set(permissions)
-    return "pedestrian" not in permissions and bool(permissions & MOTOR_CLASSES)
+    return "pedestrian" not in permissions and bool(permissions & MOTOR_TRAFFIC_CLASSES)
 
 
 def _internal_lanes_between_walkable_edges(net) -> set[str]:
