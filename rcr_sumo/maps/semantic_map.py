@@ -53,6 +53,14 @@ class Label(IntEnum):
             raise MapError(f"unknown label {key!r}; known labels: {known}") from None
 
 
+# The ground an agent can walk on, as class keys in the order results and tables list them:
+# what an episode measures its walk in, and what a task can forbid (and a relaxation free).
+# UNKNOWN is no ground and BUILDING is never entered.
+WALKABLE_CLASSES = tuple(
+    label.key for label in (Label.ROAD, Label.CROSSWALK, Label.GRASS, Label.SIDEWALK)
+)
+
+
 @dataclass(frozen=True)
 class SemanticMap:
     """A label grid with its resolution [m] and origin [m] in SUMO's x/y frame."""

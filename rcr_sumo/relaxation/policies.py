@@ -42,15 +42,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rcr_sumo.ltl import Formula, to_buchi
+from rcr_sumo.maps.semantic_map import WALKABLE_CLASSES
 from rcr_sumo.planning.global_path import CostMapConfig
 from rcr_sumo.planning.route import plan_route
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.relaxation.rewrite import drop_constraints, negative_occurrences, relax_regions
 from rcr_sumo.relaxation.scores import Candidate, ScoredCandidate, manhattan_m, score_arrays
 
-# Ground classes a task may forbid; a constraint on another proposition (e.g. ``goal``) is
-# not a region class and is never relaxed.
-RELAXABLE_CLASSES = ("crosswalk", "grass", "road", "sidewalk")
 CANDIDATES_KEPT_IN_LOG = 25  # the best ones; a town can have thousands of candidates
 # A candidate found useless is not tried again while the agent stays within this distance of
 # where it was tried and nothing else was relaxed since: from further on it may help. (Each
@@ -110,9 +108,11 @@ class RelaxationDecision:
 
 
 def constrained_classes(task: Formula) -> tuple[str, ...]:
-    """The region classes a task forbids somewhere (its constraints)."""
+    """The walkable classes a task forbids somewhere (its constraints), in
+    :data:`~rcr_sumo.maps.semantic_map.WALKABLE_CLASSES` order. A constraint on another
+    proposition (e.g. ``goal``) is not a region class and is never relaxed."""
     negative = negative_occurrences(task)
-    return tuple(label for label in RELAXABLE_CLASSES if label in negative)
+    return tuple(label for label in WALKABLE_CLASSES if label in negative)
 
 
 @dataclass

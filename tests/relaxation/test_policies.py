@@ -162,7 +162,7 @@ def test_a_relaxed_region_stays_relaxed_and_decisions_are_logged():
 
 
 def test_constrained_classes_of_tasks():
-    assert constrained_classes(SIDEWALKS_ONLY) == ("crosswalk", "grass", "road")
+    assert constrained_classes(SIDEWALKS_ONLY) == ("road", "crosswalk", "grass")
     assert constrained_classes(parse("F goal & G !road")) == ("road",)
     assert constrained_classes(parse("F(road & F goal)")) == ()
 
