@@ -24,6 +24,7 @@ from rcr_sumo.analysis.load import load_logs
 from rcr_sumo.analysis.tables import table1
 from rcr_sumo.maps.semantic_map import SemanticMap
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
+from rcr_sumo.recording.records import Outcome, StepRecord
 
 REPO = Path(__file__).resolve().parents[1]
 STEP_S = 0.1
@@ -114,23 +115,15 @@ def write_episode(
             ]
             start = time.perf_counter()
             rec.pose(t_s, x_m, y_m, yaw)
-            rec.step(
-                t_s,
-                step_index=i,
-                x_m=x_m,
-                y_m=y_m,
-                yaw_rad=yaw,
-                speed_mps=1.2,
-                v_mps=1.2,
-                omega_radps=0.05,
-                label="sidewalk" if i % 50 else "road",
-                nearest_vehicle_m=float(rng.uniform(2, 40)),
-            )
+            label = "sidewalk" if i % 50 else "road"
+            nearest_m = float(rng.uniform(2, 40))
+            rec.step(StepRecord(i, t_s, x_m, y_m, yaw, 1.2, 1.2, 0.05, label, nearest_m))
             rec.vehicles(t_s, moving)
             step_costs.append(time.perf_counter() - start)
         rec.result(
             duration_s,
             {
+                "outcome": Outcome.GOAL_REACHED if seed % 10 else Outcome.TIME_LIMIT,
                 "success": bool(seed % 10),
                 "reason": "goal",
                 "time_s": duration_s,
@@ -145,6 +138,7 @@ def write_episode(
                 "collisions": int(seed % 25 == 0),
                 "near_misses": seed % 3,
                 "min_vehicle_distance_m": 2.0 + seed % 5,
+                "constrained_classes": ["road", "crosswalk", "grass"],
             },
         )
     return step_costs

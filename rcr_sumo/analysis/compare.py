@@ -23,27 +23,12 @@ from scipy.stats import binomtest
 from rcr_sumo.analysis.load import WAITING_PREFIX
 from rcr_sumo.analysis.tables import method_rank
 from rcr_sumo.errors import RecordingError
+from rcr_sumo.recording.records import Outcome
 
-# Why an episode ended, from the reason its result gives (see rcr_sumo.evaluation.episode).
-GOAL, TIME_LIMIT, COLLISION, NO_PLAN, VIOLATED, CRASHED, INCOMPLETE, OTHER = (
-    "goal reached",
-    "time limit",
-    "collision",
-    "no plan",
-    "task violated",
-    "crashed",
-    "incomplete log",
-    "other",
-)
-OUTCOMES = (GOAL, TIME_LIMIT, COLLISION, NO_PLAN, VIOLATED, CRASHED, INCOMPLETE, OTHER)
-_REASON_PREFIXES = (
-    ("goal reached", GOAL),
-    ("time limit", TIME_LIMIT),
-    ("collision", COLLISION),
-    ("no_plan", NO_PLAN),
-    ("violated", VIOLATED),
-    ("worker failed", CRASHED),
-)
+# The columns of the outcome table: every Outcome, then the logs that say none.
+INCOMPLETE = "incomplete log"  # no result to trust (a crash, an aborted run)
+OTHER = "other"  # a result whose outcome this rcr-sumo cannot tell (a newer one's)
+OUTCOMES = (*(outcome.value for outcome in Outcome), INCOMPLETE, OTHER)
 PAIRED_COLUMNS = (
     "map",
     "method",
@@ -57,24 +42,24 @@ PAIRED_COLUMNS = (
 )
 
 
-def outcome_of(reason: str, complete: bool) -> str:
-    """The outcome class of one episode from its result's reason."""
+def outcome_column(outcome, complete: bool) -> str:
+    """The outcome table's column of one log: its :class:`Outcome`'s value (the
+    ``outcome`` column of the episode table), else :data:`INCOMPLETE` or :data:`OTHER`."""
     if not complete:
         return INCOMPLETE
-    text = str(reason).strip().lower()
-    for prefix, outcome in _REASON_PREFIXES:
-        if text.startswith(prefix):
-            return outcome
-    return OTHER
+    try:
+        return Outcome(outcome).value
+    except ValueError:  # None, NaN: the loader could not tell
+        return OTHER
 
 
 def outcome_table(episodes: pd.DataFrame) -> pd.DataFrame:
     """Per (map, method): how many logs ended in each outcome (columns: :data:`OUTCOMES`,
     those that never occur left out; incomplete logs included, as ``incomplete log``)."""
-    _require(episodes, ("map", "method", "complete", "reason"), "outcome_table")
+    _require(episodes, ("map", "method", "complete", "outcome"), "outcome_table")
     outcome = [
-        outcome_of(r, bool(c))
-        for r, c in zip(episodes["reason"], episodes["complete"], strict=True)
+        outcome_column(o, bool(c))
+        for o, c in zip(episodes["outcome"], episodes["complete"], strict=True)
     ]
     counts = (
         pd.DataFrame({"map": episodes["map"], "method": episodes["method"], "outcome": outcome})

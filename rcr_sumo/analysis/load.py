@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter, defaultdict
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,15 +22,15 @@ import numpy as np
 import pandas as pd
 
 from rcr_sumo.errors import RecordingError
-from rcr_sumo.recording import schemas
-from rcr_sumo.recording.crash_note import CRASH_NOTE_SUFFIX, read_crash_note
-from rcr_sumo.recording.mcap_log import DISTANCE_LABELS, PARTIAL_SUFFIX
+from rcr_sumo.maps.semantic_map import WALKABLE_CLASSES
+from rcr_sumo.recording.crash_note import CRASH_NOTE_SUFFIX, crashed_because, read_crash_note
+from rcr_sumo.recording.log_file import PARTIAL_SUFFIX
 from rcr_sumo.recording.reader import EpisodeLog, read_episode_log
+from rcr_sumo.recording.records import STEP_FIELDS, Outcome
 
-VIOLATION_LABELS = ("road", "crosswalk", "grass")  # the constrained classes of Table 1
 VERSION_KEYS = ("rcr_sumo_version", "log_format_version", "scenario_schema_version")
-# The step message's fields, as the log's schema defines them, after the episode's id.
-STEP_COLUMNS = ("episode_id", *json.loads(schemas.STEP.schema_json)["properties"])
+# The step message's fields (rcr_sumo.recording.records.StepRecord), after the episode's id.
+STEP_COLUMNS = ("episode_id", *STEP_FIELDS)
 RELAXATION_COLUMNS = (
     "episode_id",
     "t_s",
@@ -169,15 +169,19 @@ def _episode_row(log: EpisodeLog) -> dict:
         x_m, y_m = _point(meta.get(f"{end}_xy_m"))
         row[f"{end}_x_m"], row[f"{end}_y_m"] = x_m, y_m
     result = log.result or {}
+    outcome = result_outcome(result)
+    row["outcome"] = outcome.value if outcome is not None else None
     row["success"] = bool(result["success"]) if "success" in result else pd.NA
     row["reason"] = str(result.get("reason", ""))
     for key in _RESULT_COLUMNS[2:]:
         row[key] = _number(result.get(key))
     distance = result.get("distance_m") or {}
-    for label in DISTANCE_LABELS:
+    for label in WALKABLE_CLASSES:
         row[f"{label}_m"] = _number(distance.get(label)) if result else math.nan
+    constrained = result_constrained_classes(result)
+    row["constrained_classes"] = ",".join(constrained)
     row["violation_m"] = (
-        sum(row[f"{label}_m"] for label in VIOLATION_LABELS) if result else math.nan
+        sum(_number(distance.get(label)) for label in constrained) if result else math.nan
     )
     row["n_steps"] = len(log.steps)
     row.update(_waiting_columns(log.steps))
@@ -190,6 +194,41 @@ def _episode_row(log: EpisodeLog) -> dict:
         if key not in row and key not in ("distance_m", "t_s") and _is_scalar(value):
             row[key] = value
     return row
+
+
+# --- what older logs say in other words -------------------------------------------------------
+# Logs from before the episode result named its outcome say it only in the reason's text,
+# which began with one of these.
+_OUTCOME_OF_OLD_REASON = (
+    ("goal reached", Outcome.GOAL_REACHED),
+    ("time limit", Outcome.TIME_LIMIT),
+    ("collision", Outcome.COLLISION),
+    ("no_plan", Outcome.NO_PLAN),
+    ("violated", Outcome.TASK_VIOLATED),
+)
+# Logs from before the result named its task's constrained classes: the analysis then took
+# every task for the sidewalks-only one (the task of every shipped scenario until then).
+_OLD_CONSTRAINED_CLASSES = ("road", "crosswalk", "grass")
+
+
+def result_outcome(result: Mapping) -> Outcome | None:
+    """How the episode of a result ended; None without a result, or for an outcome this
+    rcr-sumo does not know (a newer one's) or an old reason it cannot tell."""
+    if "outcome" in result:
+        try:
+            return Outcome(result["outcome"])
+        except ValueError:
+            return None
+    text = str(result.get("reason", "")).strip().lower()
+    return next((o for prefix, o in _OUTCOME_OF_OLD_REASON if text.startswith(prefix)), None)
+
+
+def result_constrained_classes(result: Mapping) -> tuple[str, ...]:
+    """The classes the episode's task forbade, whose metres are its violations."""
+    if not result:
+        return ()
+    classes = result.get("constrained_classes")
+    return _OLD_CONSTRAINED_CLASSES if classes is None else tuple(map(str, classes))
 
 
 WAITING_PREFIX = "waiting_"  # waiting_<reason>_s: the seconds held for one reason
@@ -348,7 +387,7 @@ def load_logs(paths_or_folders: Iterable[str | Path] | str | Path, *, steps: boo
             log = read_episode_log(path)
         except RecordingError as error:
             crash = read_crash_note(path)
-            problems.append(f"{error}; crashed: {crash}" if crash else str(error))
+            problems.append(f"{error}; {crashed_because(crash)}" if crash else str(error))
             continue
         if not log.complete:
             problems.append(f"{path}: incomplete log: {log.incomplete_reason}")

@@ -46,6 +46,7 @@ _NEEDED = (
     "road_m",
     "crosswalk_m",
     "grass_m",
+    "violation_m",
     "collisions",
     "near_misses",
     "min_vehicle_distance_m",
@@ -131,7 +132,8 @@ def _row(map_name: str, method: str, group: pd.DataFrame, over: str) -> dict:
         "road_m": road,
         "crosswalk_m": crosswalk,
         "grass_m": grass,
-        "total_m": road + crosswalk + grass,
+        # every class the episode's task forbids (the sidewalks-only task: these three)
+        "total_m": _mean(averaged["violation_m"]),
         "collisions_per_episode": _mean(done["collisions"]),
         "near_misses_per_episode": _mean(done["near_misses"]),
         "min_vehicle_distance_median_m": float(distances.median()) if len(distances) else math.nan,

@@ -20,17 +20,13 @@ import time
 import uuid
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
 from rcr_sumo.errors import InputError, RcrError, RecordingError
-from rcr_sumo.evaluation.episode import (
-    EpisodeOutcome,
-    EpisodeRequest,
-    episode_id,
-    run_episode_retrying,
-)
+from rcr_sumo.evaluation.episode import EpisodeRequest, crashed_outcome, run_episode_retrying
+from rcr_sumo.evaluation.outcome import EpisodeOutcome, episode_id
 from rcr_sumo.recording.reader import read_episode_log
 from rcr_sumo.relaxation.config import METHODS
 from rcr_sumo.scenario import Scenario
@@ -97,7 +93,7 @@ def batch_jobs(
                 record=True,
                 picture=pictures,
             )
-            ident = episode_id(scenario, method, episode)
+            ident = episode_id(scenario.name, method, episode)
             jobs.append(BatchJob(request, scenario.name, ident, output_dir / f"{ident}.mcap"))
     return jobs
 
@@ -146,7 +142,7 @@ def run_local(
         }
         for future in as_completed(futures):
             index = futures[future]
-            outcome = _named_as_job(future.result(), jobs[index])
+            outcome = future.result()
             outcomes[index] = outcome
             if on_outcome is not None:
                 on_outcome(outcome)
@@ -156,14 +152,6 @@ def run_local(
         raise
     pool.shutdown()
     return [outcomes[i] for i in range(len(jobs))]
-
-
-def _named_as_job(outcome: EpisodeOutcome, job: BatchJob) -> EpisodeOutcome:
-    # A crashed worker's outcome is named after the scenario file, which need not be the
-    # scenario's name: name it as the job's log is named.
-    if outcome.crashed:
-        return replace(outcome, episode_id=job.episode_id, scenario=job.scenario)
-    return outcome
 
 
 def _import_dask_client():
@@ -238,7 +226,7 @@ def run_dask(
         outcomes: dict[int, EpisodeOutcome] = {}
         for future in running:
             index = index_of[future.key]
-            outcome = _named_as_job(_dask_outcome(future, jobs[index]), jobs[index])
+            outcome = _dask_outcome(future, jobs[index])
             outcomes[index] = outcome
             future.release()
             submit_next()
@@ -254,18 +242,7 @@ def _dask_outcome(future, job: BatchJob) -> EpisodeOutcome:
     except RcrError:
         raise  # a user's mistake, raised in the task: the batch's error, not a crash
     except Exception as error:  # noqa: BLE001 - any task failure is that episode's failure
-        request = job.request
-        return EpisodeOutcome(
-            episode_id=job.episode_id,
-            scenario=job.scenario,
-            map="?",
-            method=request.method or "?",
-            episode=request.episode,
-            seed=-1,
-            success=False,
-            reason=f"Dask task failed: {type(error).__name__}: {error}",
-            crashed=True,
-        )
+        return crashed_outcome(job.request, f"Dask task failed: {type(error).__name__}: {error}")
 
 
 # --- progress -------------------------------------------------------------------------------

@@ -16,30 +16,31 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from rcr_sumo import __version__
 from rcr_sumo.errors import RcrError
+from rcr_sumo.evaluation.outcome import EpisodeOutcome, episode_id
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.nets import NetFiles, read_credit
 from rcr_sumo.maps.rasterise import cached_semantic_map, source_digest
-from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.maps.semantic_map import WALKABLE_CLASSES, Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig, StepReport
 from rcr_sumo.planning.global_path import CostMapConfig
 from rcr_sumo.recording.crash_note import write_crash_note
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
+from rcr_sumo.recording.records import Outcome, StepRecord
 from rcr_sumo.regions.growing import split_instances
-from rcr_sumo.relaxation.policies import RelaxationPolicy
+from rcr_sumo.relaxation.policies import RelaxationPolicy, constrained_classes
 from rcr_sumo.scenario import Scenario, load_scenario
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
 from rcr_sumo.sim.traffic import TrafficFiles, random_traffic
 from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S, WorkerResult, run_in_worker
 
-LABELS_MEASURED = ("road", "crosswalk", "grass", "sidewalk")
 NEAR_MISS_MARGIN_M = 1.0
 VEHICLES_EVERY_STEPS = 2  # vehicles are logged at half the step rate: most of a log's bytes
 
@@ -63,56 +64,7 @@ class EpisodeRequest:
     replay_commands: tuple[tuple[float, float], ...] | None = None
 
 
-@dataclass(frozen=True)
-class EpisodeOutcome:
-    """The result of one episode (picklable, so it crosses process boundaries)."""
-
-    episode_id: str
-    scenario: str
-    map: str
-    method: str
-    episode: int
-    seed: int
-    success: bool
-    reason: str
-    time_s: float = 0.0
-    steps: int = 0
-    path_length_m: float = 0.0
-    distance_m: dict = field(default_factory=lambda: dict.fromkeys(LABELS_MEASURED, 0.0))
-    relaxations: int = 0
-    relaxed_regions: tuple[str, ...] = ()
-    collisions: int = 0
-    near_misses: int = 0
-    min_vehicle_distance_m: float | None = None
-    start_xy_m: tuple[float, float] | None = None
-    goal_xy_m: tuple[float, float] | None = None
-    wall_s: float = 0.0  # the whole episode, setup included
-    loop_wall_s: float = 0.0  # the stepping loop only: navigator + SUMO + bookkeeping
-    loop_cpu_s: float = 0.0
-    sumo_step_wall_s: float = 0.0  # of the loop's wall, inside SUMO's own simulation step
-    log_path: str | None = None
-    picture_path: str | None = None
-    crashed: bool = False  # the worker died (SUMO crash, killed, time-out)
-
-    @property
-    def violation_m(self) -> float:
-        """Metres walked where the sidewalks-only task forbids: road + crosswalk + grass."""
-        return sum(self.distance_m[label] for label in ("road", "crosswalk", "grass"))
-
-    def log_record(self) -> dict:
-        """The result as the log's rcr_sumo.EpisodeResult message wants it."""
-        record = asdict(self)
-        for key in ("log_path", "picture_path", "relaxed_regions", "start_xy_m", "goal_xy_m"):
-            record.pop(key)
-        record["relaxed_regions"] = ",".join(self.relaxed_regions)
-        return record
-
-
 ProgressCallback = Callable[[float, float, int, str], None]  # time_s, to_goal_m, relaxations
-
-
-def episode_id(scenario: Scenario, method: str, episode: int) -> str:
-    return f"{scenario.name}-{method}-{episode:04d}"
 
 
 def cached_instances(net_files: NetFiles, semantic: SemanticMap) -> SemanticMap:
@@ -136,17 +88,52 @@ def _output_dir(request: EpisodeRequest, scenario: Scenario) -> Path:
     return Path(request.output_dir) if request.output_dir else scenario.output_dir
 
 
-def planned_log_path(request: EpisodeRequest) -> Path | None:
-    """Where :func:`run_episode` writes the request's log; None if it records none or its
-    scenario does not load (then no episode starts either)."""
-    if not request.record:
-        return None
+def _scenario_or_none(request: EpisodeRequest) -> Scenario | None:
+    """The request's scenario; None if it does not load (then no episode starts either)."""
     try:
-        scenario = load_scenario(request.scenario_path)
+        return load_scenario(request.scenario_path)
     except RcrError:
         return None
-    ident = episode_id(scenario, request.method or scenario.relaxation.method, request.episode)
+
+
+def planned_log_path(request: EpisodeRequest, scenario: Scenario | None = None) -> Path | None:
+    """Where :func:`run_episode` writes the request's log (``scenario``: the request's, if
+    loaded already); None if it records none or its scenario does not load."""
+    scenario = scenario or _scenario_or_none(request)
+    if not request.record or scenario is None:
+        return None
+    ident = episode_id(scenario.name, request.method or scenario.relaxation.method, request.episode)
     return _output_dir(request, scenario) / f"{ident}.mcap"
+
+
+def crashed_outcome(
+    request: EpisodeRequest, reason: str, *, wall_s: float = 0.0, scenario: Scenario | None = None
+) -> EpisodeOutcome:
+    """The failed episode of a request whose worker died (or whose task a cluster lost),
+    named as its log is named: by its scenario's name (``scenario``: the request's, if
+    loaded already), or by the scenario file's name where that does not load."""
+    scenario = scenario or _scenario_or_none(request)
+    if scenario is None:
+        name, map_name, method, seed = Path(request.scenario_path).stem, "?", request.method, -1
+    else:
+        name, map_name, method, seed = (
+            scenario.name,
+            scenario.net.name,
+            request.method or scenario.relaxation.method,
+            scenario.seed,
+        )
+    method = method or "?"
+    return EpisodeOutcome(
+        episode_id=episode_id(name, method, request.episode),
+        scenario=name,
+        map=map_name,
+        method=method,
+        episode=request.episode,
+        seed=seed,
+        outcome=Outcome.CRASHED,
+        reason=reason,
+        wall_s=wall_s,
+    )
 
 
 def prepare_traffic(scenario: Scenario, output_dir: Path) -> TrafficFiles:
@@ -167,7 +154,7 @@ def run_episode(
     relaxation = replace(scenario.relaxation, method=method)
     output_dir = _output_dir(request, scenario)
     output_dir.mkdir(parents=True, exist_ok=True)
-    ident = episode_id(scenario, method, request.episode)
+    ident = episode_id(scenario.name, method, request.episode)
 
     semantic = cached_semantic_map(scenario.net, scenario.resolution_m)
     scenario.check_against(semantic)
@@ -205,8 +192,9 @@ def run_episode(
         method,
         request.episode,
         scenario.seed,
-        False,
+        Outcome.TIME_LIMIT,
         "",
+        constrained_classes=constrained_classes(policy.original_task),
         start_xy_m=start_xy,
         goal_xy_m=goal_xy,
     )
@@ -292,13 +280,20 @@ class CommandReplay:
         )
 
 
+# The navigator's verdicts that end an episode without reaching the goal.
+_OUTCOME_OF_STATUS = {
+    NavigationStatus.NO_PLAN: Outcome.NO_PLAN,
+    NavigationStatus.VIOLATED: Outcome.TASK_VIOLATED,
+}
+
+
 class _EpisodeLoop:
     """Steps the navigator in the world and keeps the episode's books."""
 
     def __init__(self, world, navigator, policy, semantic, recorder, goal_xy):
         self.world, self.navigator, self.policy = world, navigator, policy
         self.semantic, self.recorder, self.goal_xy = semantic, recorder, goal_xy
-        self.distance_m = dict.fromkeys(LABELS_MEASURED, 0.0)
+        self.distance_m = dict.fromkeys(WALKABLE_CLASSES, 0.0)
         self.trace_xy_m: list[tuple[float, float]] = []
         self.close_calls_xy_m: list[tuple[float, float]] = []
         self.collisions = 0
@@ -316,7 +311,7 @@ class _EpisodeLoop:
         self.trace_xy_m.append((pose.x_m, pose.y_m))
         if self.recorder is not None:
             self.recorder.semantic_map(0.0, self.semantic)
-        reason, success, steps = f"time limit {time_limit_s:g} s", False, max_steps
+        outcome, reason, steps = Outcome.TIME_LIMIT, f"time limit {time_limit_s:g} s", max_steps
         next_progress_s = 0.0
         loop_started, loop_started_cpu = time.perf_counter(), time.process_time()
         for step in range(max_steps):
@@ -324,13 +319,14 @@ class _EpisodeLoop:
             pose = world.agent_pose()
             self._account(pose, step, report)
             if report.status is NavigationStatus.REACHED:
-                reason, success, steps = "goal reached", True, step + 1
+                outcome, reason, steps = Outcome.GOAL_REACHED, "goal reached", step + 1
                 break
-            if report.status in (NavigationStatus.NO_PLAN, NavigationStatus.VIOLATED):
-                reason, steps = f"{report.status.value}: {report.reason}", step + 1
+            if report.status in _OUTCOME_OF_STATUS:
+                outcome, steps = _OUTCOME_OF_STATUS[report.status], step + 1
+                reason = f"{report.status.value}: {report.reason}"
                 break
             if self.collisions:
-                reason, steps = "collision with a vehicle", step + 1
+                outcome, reason, steps = Outcome.COLLISION, "collision with a vehicle", step + 1
                 break
             if progress is not None and world.time_s >= next_progress_s:
                 progress(world.time_s, self._to_goal_m(pose), len(self.policy.decisions), "")
@@ -343,7 +339,7 @@ class _EpisodeLoop:
             "loop_wall_s": loop_wall_s,
             "loop_cpu_s": loop_cpu_s,
             "sumo_step_wall_s": world.step_timings_s["sumo_step"],
-            "success": success,
+            "outcome": outcome,
             "reason": reason,
             "time_s": world.time_s,
             "steps": steps,
@@ -385,17 +381,19 @@ class _EpisodeLoop:
         rec.pose(t_s, pose.x_m, pose.y_m, pose.yaw_rad)
         nearest = None if math.isinf(safety.min_clearance_m) else safety.min_clearance_m
         rec.step(
-            t_s,
-            step_index=step,
-            x_m=pose.x_m,
-            y_m=pose.y_m,
-            yaw_rad=pose.yaw_rad,
-            speed_mps=self.world.agent_speed_mps(),
-            v_mps=report.speed_mps,
-            omega_radps=report.yaw_rate_radps,
-            label=label,
-            nearest_vehicle_m=nearest,
-            waiting=report.waiting,
+            StepRecord(
+                step=step,
+                t_s=t_s,
+                x_m=pose.x_m,
+                y_m=pose.y_m,
+                yaw_rad=pose.yaw_rad,
+                speed_mps=self.world.agent_speed_mps(),
+                v_mps=report.speed_mps,
+                omega_radps=report.yaw_rate_radps,
+                label=label.key,
+                nearest_vehicle_m=nearest,
+                waiting=report.waiting,
+            )
         )
         if step % VEHICLES_EVERY_STEPS == 0:
             rec.vehicles(t_s, self.world.nearby_obstacles(30.0))
@@ -457,27 +455,16 @@ def run_episode_isolated(
         raise result.value
     if result.ok:
         return result.value
-    _note_crash(request, result)
-    scenario_name = Path(request.scenario_path).stem
-    method = request.method or "?"
-    return EpisodeOutcome(
-        episode_id=f"{scenario_name}-{method}-{request.episode:04d}",
-        scenario=scenario_name,
-        map="?",
-        method=method,
-        episode=request.episode,
-        seed=-1,
-        success=False,
-        reason=f"worker failed: {result.failure}",
-        wall_s=result.wall_s,
-        crashed=True,
+    scenario = _scenario_or_none(request)
+    _note_crash(planned_log_path(request, scenario), result)
+    return crashed_outcome(
+        request, f"worker failed: {result.failure}", wall_s=result.wall_s, scenario=scenario
     )
 
 
-def _note_crash(request: EpisodeRequest, result: WorkerResult) -> None:
+def _note_crash(log_path: Path | None, result: WorkerResult) -> None:
     """Say beside the episode's log why its worker failed, so that the analysis of the
     folder can tell (the dead worker wrote nothing, and its log is cut off mid-write)."""
-    log_path = planned_log_path(request)
     if log_path is None:
         return
     try:

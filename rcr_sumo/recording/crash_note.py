@@ -17,6 +17,8 @@ import json
 import os
 from pathlib import Path
 
+from rcr_sumo.recording.records import Outcome
+
 CRASH_NOTE_SUFFIX = ".crash.json"
 _LOG_SUFFIXES = (".mcap.partial", ".mcap")
 
@@ -60,6 +62,11 @@ def read_crash_note(log_path: str | Path) -> str | None:
         return f"unreadable crash note {path.name}: {error}"
     reason = note.get("reason") if isinstance(note, dict) else None
     return str(reason) if reason else f"crash note {path.name} gives no reason"
+
+
+def crashed_because(reason: str) -> str:
+    """How a log's problems say that its worker died: ``crashed: killed by SIGKILL``."""
+    return f"{Outcome.CRASHED.value}: {reason}"
 
 
 def remove_crash_note(log_path: str | Path) -> None:

@@ -27,7 +27,7 @@ from mcap.stream_reader import StreamReader, get_chunk_data_stream
 
 from rcr_sumo.errors import RecordingError
 from rcr_sumo.recording import schemas as S
-from rcr_sumo.recording.crash_note import read_crash_note
+from rcr_sumo.recording.crash_note import crashed_because, read_crash_note
 from rcr_sumo.recording.mcap_log import PARTIAL_SUFFIX
 
 # The topics an analysis needs; the Foxglove display topics are skipped unless asked for,
@@ -82,7 +82,7 @@ class EpisodeLog:
     @property
     def incomplete_reason(self) -> str:
         """Why the log is incomplete ("" if it is complete)."""
-        reasons = [f"crashed: {self.crash}"] if self.crash else []
+        reasons = [crashed_because(self.crash)] if self.crash else []
         if self.damage is not None:
             reasons.append(self.damage)
         elif not self.closed:

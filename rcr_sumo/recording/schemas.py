@@ -14,7 +14,11 @@ no caller can change it for everyone; :func:`schema_of` parses a fresh copy.
 from __future__ import annotations
 
 import json
+import typing
 from dataclasses import dataclass
+
+from rcr_sumo.maps.semantic_map import WALKABLE_CLASSES
+from rcr_sumo.recording.records import Outcome, StepRecord
 
 # Version of the log layout (topics, project schemas, metadata names). Bump it when a
 # reader of the old layout would misread the new one; the reader refuses newer versions.
@@ -270,35 +274,33 @@ def _nullable(schema: dict) -> dict:
     return {**schema, "type": [schema["type"], "null"]}
 
 
+_FIELD_SCHEMAS = {int: lambda: _integer(), float: _number, str: _string, bool: _boolean}
+
+
+def _field_schema(annotation) -> dict:
+    """The JSON schema of a record field's type: ``int`` (a count, so >= 0), ``float``,
+    ``str``, ``bool``, or one of them ``| None``."""
+    options = typing.get_args(annotation)
+    if type(None) in options:
+        (inner,) = [option for option in options if option is not type(None)]
+        return _nullable(_field_schema(inner))
+    return _FIELD_SCHEMAS[annotation]()
+
+
+def _record(record_type: type) -> dict:
+    """The schema of a NamedTuple record: its fields in order, those without a default
+    required."""
+    hints = typing.get_type_hints(record_type)
+    fields = record_type._fields
+    return _obj(
+        {name: _field_schema(hints[name]) for name in fields},
+        required=[name for name in fields if name not in record_type._field_defaults],
+    )
+
+
 def _step() -> dict:
     # One compact message per control step: the command and the state it was computed from.
-    return _obj(
-        {
-            "step": _integer(),
-            "t_s": _number(),
-            "x_m": _number(),
-            "y_m": _number(),
-            "yaw_rad": _number(),
-            "speed_mps": _number(),
-            "v_mps": _number(),
-            "omega_radps": _number(),
-            "label": _string(),
-            "nearest_vehicle_m": _nullable(_number()),
-            # why the agent holds at the kerb ("red signal", ...), "" when it does not
-            "waiting": _string(),
-        },
-        required=[
-            "step",
-            "t_s",
-            "x_m",
-            "y_m",
-            "yaw_rad",
-            "speed_mps",
-            "v_mps",
-            "omega_radps",
-            "label",
-        ],
-    )
+    return _record(StepRecord)
 
 
 def _relaxation_candidate() -> dict:
@@ -344,15 +346,18 @@ def _plan() -> dict:
     )
 
 
+def _outcome() -> dict:
+    return {"type": "string", **_enum("rcr_sumo.Outcome", {o.name: o.value for o in Outcome})}
+
+
 def _episode_result() -> dict:
-    distance = _obj(
-        {"road": _number(), "crosswalk": _number(), "grass": _number(), "sidewalk": _number()}
-    )
+    distance = _obj({label: _number() for label in WALKABLE_CLASSES})
     return _obj(
         {
             "t_s": _number(),
-            "success": _boolean(),
-            "reason": _string(),
+            "outcome": _outcome(),
+            "success": _boolean(),  # the goal was reached
+            "reason": _string(),  # the outcome in words, with its details
             "time_s": _number(),
             "path_length_m": _number(),
             "distance_m": distance,  # distance walked per ground label [m]
@@ -360,6 +365,8 @@ def _episode_result() -> dict:
             "collisions": _integer(),
             "near_misses": _integer(),
             "min_vehicle_distance_m": _nullable(_number()),  # null: no vehicle ever seen
+            # the classes the episode's task forbids: its violations are the metres on them
+            "constrained_classes": _array(_string()),
         }
     )
 

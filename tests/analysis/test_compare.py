@@ -11,22 +11,23 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rcr_sumo.analysis.compare import (
-    COLLISION,
-    CRASHED,
-    GOAL,
     INCOMPLETE,
-    NO_PLAN,
     OTHER,
+    OUTCOMES,
     PAIRED_COLUMNS,
-    TIME_LIMIT,
     kerb_wait_table,
-    outcome_of,
+    outcome_column,
     outcome_table,
     paired_comparison,
 )
 from rcr_sumo.analysis.load import waiting_column
 from rcr_sumo.analysis.tables import format_table, table1, wilson_interval
 from rcr_sumo.errors import RecordingError
+from rcr_sumo.recording.records import Outcome
+
+GOAL, TIME_LIMIT, COLLISION = (
+    o.value for o in (Outcome.GOAL_REACHED, Outcome.TIME_LIMIT, Outcome.COLLISION)
+)
 
 
 def _wilson_by_inversion(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -71,23 +72,26 @@ def test_wilson_interval_by_hand_and_bad_input():
 
 
 @pytest.mark.parametrize(
-    "reason, complete, outcome",
+    "outcome, complete, column",
     [
-        ("goal reached", True, GOAL),
-        ("time limit 600 s", True, TIME_LIMIT),
-        ("collision with a vehicle", True, COLLISION),
-        ("no_plan: no accepting state is reachable from sidewalk_3", True, NO_PLAN),
-        ("worker failed: worker died: killed by SIGSEGV", True, CRASHED),
-        ("something new", True, OTHER),
+        *((o.value, True, o.value) for o in Outcome),
+        (Outcome.COLLISION, True, COLLISION),
+        (None, True, OTHER),  # the loader could not tell
+        (math.nan, True, OTHER),
         ("goal reached", False, INCOMPLETE),  # no result to trust in a cut log
     ],
 )
-def test_outcome_classes(reason, complete, outcome):
-    assert outcome_of(reason, complete) == outcome
+def test_outcome_columns(outcome, complete, column):
+    assert outcome_column(outcome, complete) == column
+
+
+def test_every_outcome_has_a_column_of_its_own():
+    assert OUTCOMES[: len(Outcome)] == tuple(o.value for o in Outcome)
+    assert len(set(OUTCOMES)) == len(OUTCOMES) == len(Outcome) + 2
 
 
 def _episodes(rows) -> pd.DataFrame:
-    columns = ["map", "method", "episode", "complete", "success", "reason"]
+    columns = ["map", "method", "episode", "complete", "success", "outcome"]
     frame = pd.DataFrame(rows, columns=columns)
     frame["success"] = frame["success"].astype("boolean")
     return frame
@@ -96,11 +100,11 @@ def _episodes(rows) -> pd.DataFrame:
 def test_outcome_table_counts_every_log_once():
     frame = _episodes(
         [
-            ("grid", "full", 0, True, True, "goal reached"),
-            ("grid", "full", 1, True, False, "collision with a vehicle"),
-            ("grid", "full", 2, False, pd.NA, ""),
-            ("grid", "reactive", 0, True, False, "time limit 300 s"),
-            ("grid", "reactive", 1, True, True, "goal reached"),
+            ("grid", "full", 0, True, True, GOAL),
+            ("grid", "full", 1, True, False, COLLISION),
+            ("grid", "full", 2, False, pd.NA, None),
+            ("grid", "reactive", 0, True, False, TIME_LIMIT),
+            ("grid", "reactive", 1, True, True, GOAL),
         ]
     )
     table = outcome_table(frame).set_index("method")
@@ -172,7 +176,7 @@ def test_paired_comparison_rows_and_missing_reference():
 
 def test_format_table_shows_the_interval_as_one_column_and_p_values():
     frame = _episodes([("a", "reactive", 0, True, True, ""), ("a", "zero", 0, True, False, "")])
-    for column in ("road_m", "crosswalk_m", "grass_m", "collisions", "near_misses"):
+    for column in ("road_m", "crosswalk_m", "grass_m", "violation_m", "collisions", "near_misses"):
         frame[column] = 0.0
     frame["min_vehicle_distance_m"] = math.nan
     text = format_table(table1(frame))

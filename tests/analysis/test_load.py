@@ -4,12 +4,17 @@ from __future__ import annotations
 
 import pytest
 
-from rcr_sumo.analysis.load import load_logs
+from rcr_sumo.analysis.load import STEP_COLUMNS, load_logs, result_outcome
 from rcr_sumo.errors import RcrError, RecordingError
 from rcr_sumo.recording.crash_note import write_crash_note
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
+from rcr_sumo.recording.records import STEP_FIELDS, Outcome
+from tests.conftest import TEST_DATA_DIR
 from tests.recording import logmaker
 from tests.recording.test_reader import write_foreign_mcap
+
+# Written by rcr-sumo at f34dcab, before results named their outcome (tests/data/README.md).
+OLD_LOG = TEST_DATA_DIR / "logs" / "f34dcab-no-plan.mcap"
 
 
 def _good_logs(folder, n=3):
@@ -32,6 +37,7 @@ def test_a_folder_of_logs_becomes_tables(tmp_path):
     assert list(episodes["success"]) == [True, False, True]
     assert list(episodes["road_m"]) == [0.0, 1.0, 2.0]
     assert list(episodes["violation_m"]) == [2.0, 3.0, 4.0]  # road + crosswalk + grass
+    assert list(episodes["outcome"]) == ["goal reached", "time limit", "goal reached"]
     assert episodes["complete"].all() and (episodes["n_steps"] == 20).all()
     # three of the 20 steps held at the kerb (logmaker): one for red, two for a vehicle
     assert list(episodes["waiting_s"]) == pytest.approx([0.3] * 3)
@@ -70,6 +76,60 @@ def test_a_folder_of_logs_becomes_tables(tmp_path):
     assert row["s_s"] == pytest.approx(3.7)
     assert len(logs.candidates) == 6 and logs.candidates["chosen"].sum() == 3
     assert len(logs.tasks) == 6 and len(logs.plans) == 6
+
+
+def test_the_step_table_has_the_step_record_s_fields():
+    assert STEP_COLUMNS == ("episode_id", *STEP_FIELDS)
+
+
+def test_violations_are_the_metres_on_what_the_task_forbids(tmp_path):
+    # a task that lets the agent walk roads and crosswalks but forbids grass
+    result = logmaker.result_dict(road_m=7.0, crosswalk_m=2.0, grass_m=0.5)
+    logmaker.write_full_log(tmp_path / "g", result={**result, "constrained_classes": ["grass"]})
+    logmaker.write_full_log(
+        tmp_path / "s",
+        episode=logmaker.episode_info("e1"),
+        result={**result, "constrained_classes": ["sidewalk", "road"]},
+    )
+    episodes = load_logs(tmp_path).episodes.set_index("episode_id")
+    assert episodes.loc["e0", "violation_m"] == 0.5
+    assert episodes.loc["e0", "constrained_classes"] == "grass"
+    assert episodes.loc["e1", "violation_m"] == 16.5 + 7.0  # sidewalk + road
+    assert episodes.loc["e0", "road_m"] == 7.0  # walked, just not forbidden
+
+
+def test_a_log_written_before_outcomes_were_recorded_loads_with_its_outcome():
+    logs = load_logs(OLD_LOG)
+    assert logs.problems == ()
+    row = logs.episodes.iloc[0]
+    assert row["rcr_sumo_version"] == "0.1.0" and row["complete"]
+    assert row["reason"].startswith("no_plan: ")
+    assert row["outcome"] == Outcome.NO_PLAN.value  # from the reason's text
+    # it named no constrained classes: the sidewalks-only task's, as the analysis then took
+    assert row["constrained_classes"] == "road,crosswalk,grass"
+    assert row["violation_m"] == pytest.approx(1.0 + 2.0 + 0.5)
+    assert list(logs.steps.columns) == list(STEP_COLUMNS) and len(logs.steps) == 4
+
+
+@pytest.mark.parametrize(
+    "reason, outcome",
+    [
+        ("goal reached", Outcome.GOAL_REACHED),
+        ("time limit 600 s", Outcome.TIME_LIMIT),
+        ("collision with a vehicle", Outcome.COLLISION),
+        ("no_plan: no accepting state is reachable from sidewalk_3", Outcome.NO_PLAN),
+        ("violated: the run left the task's language at road_4", Outcome.TASK_VIOLATED),
+        ("something new", None),
+    ],
+)
+def test_the_outcome_of_an_old_result_is_read_from_its_reason(reason, outcome):
+    assert result_outcome({"success": False, "reason": reason}) is outcome
+
+
+def test_a_recorded_outcome_is_taken_as_it_is():
+    assert result_outcome({"outcome": "collision", "reason": "goal reached"}) is Outcome.COLLISION
+    assert result_outcome({"outcome": "beamed up", "reason": "goal reached"}) is None
+    assert result_outcome({}) is None
 
 
 def test_bad_files_are_problems_and_the_good_ones_still_load(tmp_path):

@@ -47,6 +47,8 @@ def _episodes() -> pd.DataFrame:
     ]
     frame = pd.DataFrame(rows, columns=columns)
     frame["success"] = frame["success"].astype("boolean")
+    # the sidewalks-only task: its violations are road + crosswalk + grass
+    frame["violation_m"] = frame[["road_m", "crosswalk_m", "grass_m"]].sum(axis=1, min_count=3)
     return frame
 
 
@@ -83,6 +85,14 @@ def test_table1_over_successful_episodes_only():
     assert reactive["n_episodes"] == 3  # success rate still over all complete episodes
     with pytest.raises(ValueError):
         table1(_episodes(), over="some")
+
+
+def test_the_total_is_what_each_episode_s_task_forbids():
+    episodes = _episodes()
+    episodes["violation_m"] = episodes["grass_m"]  # tasks that forbid only grass
+    reactive = table1(episodes).set_index("method").loc["reactive"]
+    assert reactive["total_m"] == pytest.approx(2.0)  # (4 + 0 + 2) / 3, no road or crosswalk
+    assert reactive["road_m"] == pytest.approx(10.0)  # walked all the same
 
 
 def test_format_table_is_markdown():

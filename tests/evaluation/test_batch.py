@@ -14,6 +14,7 @@ from rcr_sumo.cli import EXIT_USER_ERROR, main
 from rcr_sumo.errors import InputError, RcrError
 from rcr_sumo.evaluation.batch import (
     BatchProgress,
+    _dask_outcome,
     batch_jobs,
     has_complete_log,
     parse_methods,
@@ -22,8 +23,10 @@ from rcr_sumo.evaluation.batch import (
     run_dask,
     run_local,
 )
-from rcr_sumo.evaluation.episode import EpisodeOutcome
+from rcr_sumo.evaluation.episode import EpisodeRequest, crashed_outcome, planned_log_path
+from rcr_sumo.evaluation.outcome import EpisodeOutcome, episode_id
 from rcr_sumo.recording.reader import read_episode_log, read_metadata
+from rcr_sumo.recording.records import Outcome
 from rcr_sumo.scenario import load_scenario
 from tests.conftest import NETS_DIR
 from tests.recording import logmaker
@@ -94,16 +97,42 @@ def test_only_a_closed_log_with_a_result_counts_as_done(tmp_path):
     assert not has_complete_log(tmp_path / "missing.mcap")
 
 
-def _outcome(ident, success, crashed=False):
-    return EpisodeOutcome(ident, "s", "grid", "zero", 0, 1, success, "why", crashed=crashed)
+def _outcome(ident, outcome):
+    return EpisodeOutcome(ident, "s", "grid", "zero", 0, 1, outcome, "why")
+
+
+def test_a_crashed_episode_is_named_as_its_log_is(tmp_path):
+    path = _write_scenario(tmp_path).rename(tmp_path / "tiny-copy.toml")  # scenario "tiny"
+    request = EpisodeRequest(str(path), episode=4, method="zero")
+    crashed = crashed_outcome(request, "worker failed: killed by SIGKILL", wall_s=2.5)
+    assert crashed.outcome is Outcome.CRASHED and crashed.crashed and not crashed.success
+    assert crashed.episode_id == episode_id("tiny", "zero", 4) == "tiny-zero-0004"
+    assert planned_log_path(request).name == f"{crashed.episode_id}.mcap"
+    assert (crashed.scenario, crashed.map, crashed.seed, crashed.wall_s) == ("tiny", "grid", 1, 2.5)
+    assert crashed.reason == "worker failed: killed by SIGKILL"
+    path.write_text("[scenario\n")  # no longer loads: named by its file
+    crashed = crashed_outcome(request, "worker failed: exit code 1")
+    assert (crashed.episode_id, crashed.map, crashed.seed) == ("tiny-copy-zero-0004", "?", -1)
+
+
+def test_a_task_a_cluster_lost_is_a_crashed_episode_of_its_job(tmp_path):
+    class LostTask:
+        def result(self):
+            raise OSError("worker tcp://10.0.0.7:4000 lost")
+
+    scenario = load_scenario(_write_scenario(tmp_path))
+    (job,) = batch_jobs(scenario, ("zero",), 1, tmp_path / "logs")
+    outcome = _dask_outcome(LostTask(), job)
+    assert outcome.crashed and outcome.episode_id == job.episode_id
+    assert outcome.reason == "Dask task failed: OSError: worker tcp://10.0.0.7:4000 lost"
 
 
 def test_progress_writes_a_line_per_episode_when_not_a_terminal():
     stream = io.StringIO()
     now = iter([0.0, 10.0, 10.0, 10.0, 20.0, 20.0, 20.0])
     progress = BatchProgress(3, stream, clock=lambda: next(now))
-    progress(_outcome("a", True))
-    progress(_outcome("b", False, crashed=True))
+    progress(_outcome("a", Outcome.GOAL_REACHED))
+    progress(_outcome("b", Outcome.CRASHED))
     lines = stream.getvalue().splitlines()
     assert lines[0].startswith("[1/3] successes 1") and "ETA 0:00:20" in lines[0]
     assert "ok   a" in lines[0]

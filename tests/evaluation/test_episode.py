@@ -19,6 +19,7 @@ from rcr_sumo.evaluation.episode import (
     run_episode_isolated,
 )
 from rcr_sumo.recording.reader import read_episode_log
+from rcr_sumo.recording.records import Outcome
 from tests.conftest import NETS_DIR
 
 pytestmark = [pytest.mark.sumo, pytest.mark.slow]
@@ -44,11 +45,10 @@ range_m = 40
 """
 
 
-def _scenario(tmp_path, name, agent, seed=1, limit=200):
+def _scenario(tmp_path, name, agent, seed=1, limit=200, task=None):
     path = tmp_path / f"{name}.toml"
-    path.write_text(
-        SCENARIO.format(name=name, net=NETS_DIR / "grid", seed=seed, limit=limit, agent=agent)
-    )
+    text = SCENARIO.format(name=name, net=NETS_DIR / "grid", seed=seed, limit=limit, agent=agent)
+    path.write_text(text if task is None else f'{text}\n[task]\nformula = "{task}"\n')
     return str(path)
 
 
@@ -81,6 +81,22 @@ def test_a_goal_across_the_street_is_reached_by_relaxing_crosswalks(tmp_path):
     held = [step for step in log.steps if step["waiting"]]
     assert held and {step["label"] for step in held} == {"sidewalk"}
     assert outcome.picture_path and os.path.getsize(outcome.picture_path) > 10_000
+
+
+def test_violations_are_the_metres_on_the_classes_the_task_forbids(tmp_path):
+    # A task that forbids only grass: the agent may cross the street anywhere, and no metre
+    # on the road or a crosswalk is a violation.
+    path = _scenario(tmp_path, "grassless", ACROSS, limit=300, task="F goal & G !grass")
+    outcome = run_episode(EpisodeRequest(path, picture=False))
+    assert outcome.outcome is Outcome.GOAL_REACHED and outcome.success, outcome.reason
+    assert outcome.constrained_classes == ("grass",)
+    assert outcome.distance_m["road"] + outcome.distance_m["crosswalk"] > 5.0
+    assert outcome.violation_m == outcome.distance_m["grass"]
+    log = read_episode_log(outcome.log_path)
+    assert log.result["outcome"] == "goal reached"
+    assert log.result["constrained_classes"] == ["grass"]
+    row = load_logs(outcome.log_path).episodes.iloc[0]
+    assert row["outcome"] == "goal reached" and row["violation_m"] == outcome.violation_m
 
 
 def test_same_scenario_and_seed_give_the_same_trajectory(tmp_path):

@@ -8,6 +8,7 @@ import numpy as np
 
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
+from rcr_sumo.recording.records import Outcome, StepRecord
 
 SCENARIO = {"scenario": {"format": 1, "name": "test", "net": "grid"}, "traffic": {"kind": "none"}}
 STEP_DT_S = 0.1
@@ -41,6 +42,7 @@ def result_dict(
     **extra,
 ) -> dict:
     return {
+        "outcome": Outcome.GOAL_REACHED if success else Outcome.TIME_LIMIT,
         "success": success,
         "reason": "goal reached" if success else "time limit 300 s",
         "time_s": 12.5,
@@ -55,6 +57,7 @@ def result_dict(
         "collisions": 0,
         "near_misses": 2,
         "min_vehicle_distance_m": 1.7,
+        "constrained_classes": ["road", "crosswalk", "grass"],  # the sidewalks-only task's
         **extra,
     }
 
@@ -96,19 +99,21 @@ def write_steps(
         x_m, y_m, yaw = 10.0 + 0.1 * i, -3.0, 0.05 * i
         recorder.pose(t_s, x_m, y_m, yaw)
         recorder.step(
-            t_s,
-            step_index=i,
-            x_m=x_m,
-            y_m=y_m,
-            yaw_rad=yaw,
-            speed_mps=1.0,
-            v_mps=1.2,
-            omega_radps=0.05,
-            label=Label.SIDEWALK if i % 2 else "road",
-            nearest_vehicle_m=None if i % 3 == 0 else 5.0,
-            waiting={3: "red signal", 5: "vehicle approaching", 6: "vehicle approaching"}.get(
-                i, ""
-            ),
+            StepRecord(
+                step=i,
+                t_s=t_s,
+                x_m=x_m,
+                y_m=y_m,
+                yaw_rad=yaw,
+                speed_mps=1.0,
+                v_mps=1.2,
+                omega_radps=0.05,
+                label=Label.SIDEWALK if i % 2 else "road",
+                nearest_vehicle_m=None if i % 3 == 0 else 5.0,
+                waiting={3: "red signal", 5: "vehicle approaching", 6: "vehicle approaching"}.get(
+                    i, ""
+                ),
+            )
         )
         recorder.vehicles(
             t_s,

@@ -15,8 +15,10 @@ from rcr_sumo import __version__
 from rcr_sumo.errors import RecordingError
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.recording import schemas as S
-from rcr_sumo.recording.mcap_log import EpisodeRecorder, cell_runs
+from rcr_sumo.recording.foxglove import cell_runs
+from rcr_sumo.recording.mcap_log import EpisodeRecorder
 from rcr_sumo.recording.reader import iter_messages, read_episode_log
+from rcr_sumo.recording.records import STEP_FIELDS, Outcome, StepRecord
 from tests.recording import logmaker
 from tests.recording.schema_check import errors
 
@@ -140,6 +142,27 @@ def test_foxglove_schemas_require_what_foxglove_requires():
     }
 
 
+def test_the_step_schema_is_the_step_record():
+    schema = S.schema_of(S.STEP)
+    assert tuple(schema["properties"]) == STEP_FIELDS
+    optional = set(StepRecord._field_defaults)
+    assert optional == {"nearest_vehicle_m", "waiting"}  # absent from older logs' steps
+    assert schema["required"] == [name for name in STEP_FIELDS if name not in optional]
+    assert schema["properties"]["step"] == {"type": "integer", "minimum": 0}
+    assert schema["properties"]["x_m"] == {"type": "number"}
+    assert schema["properties"]["nearest_vehicle_m"] == {"type": ["number", "null"]}
+    assert schema["properties"]["label"] == schema["properties"]["waiting"] == {"type": "string"}
+
+
+def test_the_result_schema_names_every_outcome():
+    outcome = S.schema_of(S.RESULT)["properties"]["outcome"]
+    assert outcome["type"] == "string"
+    assert {o["title"]: o["const"] for o in outcome["oneOf"]} == {o.name: o.value for o in Outcome}
+    for value in ("goal reached", "crashed"):
+        assert not errors(value, outcome)
+    assert errors("arrived", outcome)
+
+
 def test_timestamps_are_simulation_time(full_log):
     stream, reader = _summary_reader(full_log)
     with stream:
@@ -205,6 +228,8 @@ def test_round_trip_of_the_project_messages(full_log):
     assert [p["cost_m"] for p in log.plans] == [25.0, None]
     assert log.plans[1]["regions"] == ["sidewalk_0", "road_3", "goal_1"]
     assert log.result["distance_m"]["crosswalk"] == 2.0 and log.result["near_misses"] == 2
+    assert log.result["outcome"] == "goal reached"  # the Outcome's value
+    assert log.result["constrained_classes"] == ["road", "crosswalk", "grass"]
     assert any("relaxation" in line["message"] for line in log.logs)
 
 
@@ -284,6 +309,10 @@ def test_bad_calls_raise_recording_errors(tmp_path):
             rec.pose(-1.0, 0.0, 0.0, 0.0)
         with pytest.raises(RecordingError, match="collisions"):
             rec.result(1.0, {k: v for k, v in logmaker.result_dict().items() if k != "collisions"})
+        with pytest.raises(RecordingError, match="outcome"):
+            rec.result(1.0, {k: v for k, v in logmaker.result_dict().items() if k != "outcome"})
+        with pytest.raises(RecordingError, match="'arrived' is none of 'goal reached'"):
+            rec.result(1.0, logmaker.result_dict(outcome="arrived"))
         with pytest.raises(RecordingError, match="log level"):
             rec.log(1.0, "loud", "x")
         with pytest.raises(RecordingError, match="s_c"):
@@ -330,16 +359,16 @@ def test_cell_runs_cover_exactly_the_cells(cells):
 
 
 def test_a_partial_map_is_cropped_to_its_known_cells(monkeypatch):
-    from rcr_sumo.recording import mcap_log
+    from rcr_sumo.recording import foxglove
 
     labels = np.zeros((10, 12), dtype=np.uint8)
     labels[3:5, 6:9] = Label.ROAD
     partial = logmaker.small_map().with_labels(labels)
-    grid = mcap_log.grid_message(0, partial)
+    grid = foxglove.grid_message(0, partial)
     assert grid["column_count"] == 3 and grid["cell_stride"] == 5
     assert grid["pose"]["position"] == {"x": 10.0 + 6 * 0.5, "y": -4.0 + 3 * 0.5, "z": 0.0}
-    monkeypatch.setattr(mcap_log, "RGBA_MAX_CELLS", 4)  # a "big" grid: label byte only
-    grid = mcap_log.grid_message(0, partial)
+    monkeypatch.setattr(foxglove, "RGBA_MAX_CELLS", 4)  # a "big" grid: label byte only
+    grid = foxglove.grid_message(0, partial)
     assert [f["name"] for f in grid["fields"]] == ["label"] and grid["row_stride"] == 3
     raw = np.frombuffer(base64.b64decode(grid["data"]), dtype=np.uint8).reshape(2, 3)
     np.testing.assert_array_equal(raw, labels[3:5, 6:9])
