@@ -274,7 +274,7 @@ def _nullable(schema: dict) -> dict:
     return {**schema, "type": [schema["type"], "null"]}
 
 
-_FIELD_SCHEMAS = {int: lambda: _integer(), float: _number, str: _string, bool: _boolean}
+_FIELD_SCHEMAS = {int: _integer, float: _number, str: _string, bool: _boolean}
 
 
 def _field_schema(annotation) -> dict:
