@@ -53,11 +53,14 @@ from rcr_sumo.planning.dwa import (
     RobotState,
     brake_command,
     dwa_control,
+    lookahead_point,
     remaining_path,
+    turn_on_the_spot,
 )
 from rcr_sumo.planning.global_path import CostMapConfig, GlobalPath
 from rcr_sumo.planning.task_plan import TaskPlan
 from rcr_sumo.planning.task_policy import PlanContext, TaskPolicy
+from rcr_sumo.planning.vehicle_prediction import route_circles
 from rcr_sumo.regions.growing import RegionConfig, RegionMap, split_instances
 from rcr_sumo.regions.transition_system import TransitionSystem
 from rcr_sumo.relaxation.rewrite import negative_occurrences
@@ -95,6 +98,9 @@ class NavigatorConfig:
     # the policy sees the path left this often between plans (the trigger fires as the
     # agent moves, e.g. when a detour turns out longer than the straight line allows)
     trigger_check_interval_s: float = 2.0
+    # the DWA predicts the vehicles a world can route along their routes (False: along
+    # their velocities, as it did before routes existed)
+    dwa_vehicle_routes: bool = True
 
     def __post_init__(self) -> None:
         if self.cost_map.robot_radius_m != self.dwa.robot_radius_m:
@@ -124,6 +130,7 @@ class StepReport:
     region: str | None
     reason: str = ""
     waiting: str = ""  # why the agent holds at the kerb ("red signal", ...); "" when not
+    escape: str = ""  # on the crossing: "hurry" or "step back" from a vehicle; "" when not
 
 
 @dataclass(frozen=True)
@@ -157,6 +164,16 @@ def _instances(world: World, ground_instances: SemanticMap | None) -> SemanticMa
 def _within(obstacles, xy_m: tuple[float, float], range_m: float) -> list[MovingObstacle]:
     x_m, y_m = xy_m
     return [o for o in obstacles if math.hypot(o.x_m - x_m, o.y_m - y_m) <= range_m]
+
+
+def _turn_to_walk(state: RobotState, path_xy: np.ndarray, dwa: DwaConfig) -> DwaCommand | None:
+    """Turning on the spot towards a path that starts behind the agent (stepping back off a
+    crossing), or None once it faces the path within 30 degrees."""
+    ahead = lookahead_point(path_xy, (state.x_m, state.y_m), 1.0)
+    heading = math.atan2(ahead[1] - state.y_m, ahead[0] - state.x_m)
+    if abs(math.remainder(heading - state.yaw_rad, math.tau)) <= math.radians(30.0):
+        return None
+    return turn_on_the_spot(state, heading, dwa)
 
 
 def _circles(obstacles) -> list[Circle]:
@@ -296,6 +313,7 @@ class Navigator:
             self._tracker.region,
             self._reason,
             self._guard.waiting,
+            self._guard.escape.move if self._guard.escape is not None else "",
         )
 
     def _running(self) -> bool:
@@ -395,7 +413,31 @@ class Navigator:
         path_xy, brake = self._guard.path_for(xy_m, state, path.smoothed_xy_m, seen)
         if brake:
             return brake_command(state, dwa)
-        return dwa_control(state, path_xy, path.corridor, _circles(near), dwa)
+        if self._guard.hurrying:
+            dwa = replace(dwa, weight_speed=self.config.crossing.hurry_weight_speed)
+        elif self._guard.stepping_back:
+            turn = _turn_to_walk(state, path_xy, dwa)
+            if turn is not None:
+                return turn
+        return dwa_control(state, path_xy, path.corridor, self._dwa_circles(near), dwa)
+
+    def _dwa_circles(self, near: list[MovingObstacle]) -> list[Circle]:
+        """The obstacles as the DWA sees them: vehicles the world can route carried along
+        their routes (turns included), the others along their velocities."""
+        routes_of = getattr(self.world, "vehicle_routes", None)
+        boxes = [o.obstacle_id for o in near if o.length_m > 0 and o.width_m > 0]
+        if routes_of is None or not boxes or not self.config.dwa_vehicle_routes:
+            return _circles(near)
+        dwa = self.config.dwa
+        routes = routes_of(boxes, dwa.predict_time_s)
+        circles = []
+        for o in near:
+            route = routes.get(o.obstacle_id)
+            if route is None:
+                circles.extend(_circles([o]))
+            else:
+                circles.extend(route_circles(o, route, dwa.dt_s, dwa.steps))
+        return circles
 
     def _at_the_end(self, pose, path: GlobalPath) -> bool:
         """At the end of the path, in the plan's final region."""

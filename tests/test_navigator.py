@@ -466,8 +466,37 @@ def test_a_car_turning_into_the_crosswalk_makes_the_agent_wait():
     assert _min_box_clearance_m(world, car) > FULL.crossing.clearance_m
 
 
+NO_WATCH = replace(FULL, crossing=replace(FULL.crossing, watch_on_crossing=False))
+
+
 def test_predicted_along_a_straight_line_the_turning_car_is_missed():
     car = _turning_car()
-    world, steps = _cross(movers=[car], world_type=_NoRoutesWorld)
+    world, steps = _cross(movers=[car], world_type=_NoRoutesWorld, config=NO_WATCH)
     assert not any(report.waiting for report, _, _ in steps)
     assert world.collisions
+    # watching once on the crosswalk, the agent escapes it even so
+    car = _turning_car()
+    world, steps = _cross(movers=[car], world_type=_NoRoutesWorld)
+    assert any(report.escape for report, _, _ in steps)
+    assert steps[-1][0].status is NavigationStatus.REACHED and world.collisions == []
+
+
+def _speeder():
+    """A car at 20 m/s in the far (westbound) lane, 90 m east of the crosswalk, out of the
+    guard's sight, as the agent steps on at about 10.4 s; at the crosswalk 4.5 s later."""
+    return PathMover("speeder", ((120.0, 22.5), (-60.0, 22.5)), speed_mps=20.0, start_s=8.9)
+
+
+def test_on_the_crosswalk_the_agent_steps_back_from_a_car_that_cannot_stop():
+    world, steps = _cross(movers=[_speeder()], config=NO_WATCH)
+    assert len(_entries(steps)) == 1 and world.collisions  # walking on, it is hit
+    world, steps = _cross(movers=[_speeder()])
+    moves = [report.escape for report, _, _ in steps if report.escape]
+    assert moves and moves[0] == "step back"
+    # it turned on the spot, in the near lane, and never reached the car's lane before the
+    # car had passed; then it crossed
+    passed_s = 8.9 + (120.0 - 26.0) / 20.0
+    before_passed = [p for p, r in zip(world.trace[1:], steps, strict=True) if r[0].time_s < passed_s]
+    assert all(p.y_m < 21.0 - 0.3 for p in before_passed)
+    assert steps[-1][0].status is NavigationStatus.REACHED
+    assert world.collisions == []

@@ -33,11 +33,15 @@ def _steps_by_file(folder: Path) -> dict[str, tuple[pd.DataFrame, str]]:
 
 
 def _first_difference(before: pd.DataFrame, after: pd.DataFrame) -> str | None:
-    if list(before.columns) != list(after.columns):
-        return f"columns differ: {list(before.columns)} vs {list(after.columns)}"
+    """The first difference in the columns both tables have (a column one log format has
+    and an older one lacks, all empty, is not a difference: the walk is the same)."""
+    for frame, other in ((before, after), (after, before)):
+        for column in frame.columns.difference(other.columns):
+            if frame[column].astype(str).replace({"": None, "nan": None}).notna().any():
+                return f"column {column} only on one side, and not empty"
     if len(before) != len(after):
         return f"{len(before)} steps vs {len(after)}"
-    for column in before.columns:
+    for column in before.columns.intersection(after.columns):
         left, right = before[column], after[column]
         same = (left == right) | (left.isna() & right.isna())
         if not bool(same.all()):

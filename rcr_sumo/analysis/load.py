@@ -185,6 +185,7 @@ def _episode_row(log: EpisodeLog) -> dict:
     )
     row["n_steps"] = len(log.steps)
     row.update(_waiting_columns(log.steps))
+    row.update(_escape_columns(log.steps))
     row["complete"] = log.complete
     row["incomplete_reason"] = log.incomplete_reason
     for key in VERSION_KEYS:
@@ -252,6 +253,17 @@ def _waiting_columns(steps: list[dict]) -> dict[str, float]:
     columns = {"waiting_s": step_s * sum(counts.values())}
     columns.update({waiting_column(reason): step_s * n for reason, n in counts.items()})
     return columns
+
+
+def _escape_columns(steps: list[dict]) -> dict[str, float]:
+    """How often the agent, on a crossing, escaped a vehicle that might not stop
+    (``escapes``: the runs of steps with an ``escape``; ``escapes_back``: of those, the ones
+    that began stepping back); NaN for logs older than that field."""
+    if not steps or "escape" not in steps[0]:
+        return {"escapes": math.nan, "escapes_back": math.nan}
+    moves = [str(step.get("escape", "")) for step in steps]
+    starts = [m for i, m in enumerate(moves) if m and (i == 0 or not moves[i - 1])]
+    return {"escapes": float(len(starts)), "escapes_back": float(starts.count("step back"))}
 
 
 def _is_scalar(value) -> bool:

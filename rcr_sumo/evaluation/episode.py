@@ -397,6 +397,7 @@ class _EpisodeLoop:
                 label=label.key,
                 nearest_vehicle_m=nearest,
                 waiting=report.waiting,
+                escape=report.escape,
             )
         )
         if step % VEHICLES_EVERY_STEPS == 0:

@@ -14,14 +14,19 @@ from functools import partial
 import numpy as np
 
 from rcr_sumo.planning.crossing import (
+    HURRY,
+    STEP_BACK,
     CrossingConfig,
     CrossingDecision,
+    CrossingEscape,
     CrossingStretch,
     PathSamples,
     decide_crossing,
+    entered_m,
     find_stretch,
     hold_distance_m,
     stopping_distance_m,
+    watch_crossing,
 )
 from rcr_sumo.planning.dwa import DwaConfig, RobotState
 from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, World
@@ -37,6 +42,7 @@ class CrossingGuard:
         self.dwa = dwa
         self._agent_map = agent_map
         self.decision = CrossingDecision(False)
+        self.escape: CrossingEscape | None = None  # on the crossing: its way out, if needed
         # the reading of the current path, with the path array it was made from
         self._samples: tuple[np.ndarray, PathSamples] | None = None
 
@@ -50,8 +56,19 @@ class CrossingGuard:
         """Why the agent holds at the kerb ("red signal", ...); "" when it does not."""
         return self.decision.reason if self.decision.wait else ""
 
+    @property
+    def hurrying(self) -> bool:
+        """On the crossing with a vehicle coming: on to the far side at top speed."""
+        return self.escape is not None and self.escape.move == HURRY
+
+    @property
+    def stepping_back(self) -> bool:
+        """On the crossing with a vehicle coming: back to the kerb the agent came from."""
+        return self.escape is not None and self.escape.move == STEP_BACK
+
     def clear(self) -> None:
         self.decision = CrossingDecision(False)
+        self.escape = None
 
     def path_for(
         self,
@@ -87,13 +104,36 @@ class CrossingGuard:
             stretch, stopping_m, vehicles, signal, cfg, routes_for
         )
         if not decision.wait:
-            return path_xy, False
+            return self._watched(samples, agent_s, state, stretch, vehicles, routes_for, path_xy)
         kerb_m = hold_distance_m(samples, agent_s, stretch, label_at, cfg)
         faster = min(state.speed_mps + dwa.max_accel_mps2 * dwa.dt_s, dwa.max_speed_mps)
         reach_m = faster * dwa.dt_s + stopping_distance_m(faster, dwa)
         if kerb_m <= reach_m + cfg.sample_step_m:
             return path_xy, True
         return samples.between(agent_s, agent_s + kerb_m), False
+
+    def _watched(self, samples, agent_s, state, stretch, vehicles, routes_for, path_xy):
+        """(path, brake?) on the way over: the path on, or (a vehicle that would reach the
+        line before the agent is across, and stepping back clears sooner) the path back to
+        the kerb the agent came from."""
+        if not (self.config.watch_on_crossing and stretch.on_crossing and vehicles):
+            return path_xy, False
+        back_m = entered_m(samples, agent_s, self._agent_map.label_at, self.config)
+        self.escape = watch_crossing(
+            samples,
+            agent_s,
+            state.yaw_rad,
+            state.speed_mps,
+            stretch,
+            back_m,
+            vehicles,
+            routes_for,
+            self.config,
+            self.dwa,
+        )
+        if self.escape is None or self.escape.move != STEP_BACK:
+            return path_xy, False
+        return samples.between(self.escape.back_to_s_m, agent_s)[::-1].copy(), False
 
     def _samples_of(self, path_xy: np.ndarray) -> PathSamples:
         if self._samples is None or self._samples[0] is not path_xy:  # a new path

@@ -111,6 +111,11 @@ class CrossingConfig:
     yield_reaction_s: float = 0.5
     yield_margin_m: float = 2.0
     prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
+    # On the crossing, keep watching: a vehicle that may reach the line ahead before the
+    # agent is across (at the reckoned pace) makes it hurry on or step back, whichever
+    # clears sooner (:func:`watch_crossing`); hurrying, the DWA weighs speed this much.
+    watch_on_crossing: bool = True
+    hurry_weight_speed: float = 2.0
 
     @property
     def fresh_green_window_s(self) -> float:
@@ -146,6 +151,7 @@ class CrossingConfig:
             "yield_margin_m",
             "moving_vehicle_mps",
             "moving_vehicle_margin_m",
+            "hurry_weight_speed",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -549,6 +555,17 @@ def cover_s(distance_m: float, speed_mps: float, dwa: DwaConfig) -> float:
     return earliest_arrival_s(distance_m, speed_mps, dwa.max_speed_mps, dwa.max_accel_mps2)
 
 
+def _bearing_rad(from_xy, to_xy) -> float:
+    return math.atan2(to_xy[1] - from_xy[1], to_xy[0] - from_xy[0])
+
+
+def _turn_s(angle_rad: float, dwa: DwaConfig, aligned_rad: float = math.radians(30.0)) -> float:
+    """How long turning on the spot by ``angle_rad`` takes (0 within ``aligned_rad``: the
+    DWA turns that much while walking)."""
+    angle = abs(math.remainder(angle_rad, math.tau))
+    return 0.0 if angle <= aligned_rad else angle / dwa.max_yaw_rate_radps
+
+
 def watch_crossing(
     samples: PathSamples,
     agent_s_m: float,
@@ -569,16 +586,15 @@ def watch_crossing(
         return None
     ahead_line = stretch.line_xy_m
     pace_s = stretch.exit_m / config.walk_speed_mps
-    hurry_s = cover_s(stretch.exit_m, agent_speed_mps, dwa)
     back_to_s = max(0.0, agent_s_m - back_m - config.kerb_clearance_m)
-    back_point = samples.point_at(back_to_s)
     here = samples.point_at(agent_s_m)
-    turn_rad = abs(
-        math.remainder(
-            math.atan2(back_point[1] - here[1], back_point[0] - here[0]) - agent_yaw_rad, math.tau
-        )
-    )
-    back_s = turn_rad / dwa.max_yaw_rate_radps + cover_s(back_m, 0.0, dwa)
+    ahead_rad = _bearing_rad(here, samples.point_at(agent_s_m + min(1.0, stretch.exit_m)))
+    back_rad = _bearing_rad(here, samples.point_at(back_to_s))
+    # each way: turn on the spot to face it, then walk it at the top speed
+    hurry_s = _turn_s(ahead_rad - agent_yaw_rad, dwa) + cover_s(stretch.exit_m, 0.0, dwa)
+    if _turn_s(ahead_rad - agent_yaw_rad, dwa) == 0.0:
+        hurry_s = cover_s(stretch.exit_m, agent_speed_mps, dwa)
+    back_s = _turn_s(back_rad - agent_yaw_rad, dwa) + cover_s(back_m, 0.0, dwa)
     routes = routes_for(max(pace_s, back_s)) if routes_for is not None else None
     seen_from = 0.0 if config.vehicles_yield else None
 

@@ -421,3 +421,13 @@ def remaining_path(path_xy_m: np.ndarray, xy_m) -> np.ndarray:
     i, fraction = closest_on_polyline(path, np.asarray(xy_m, float))
     start = path[i] + fraction * (path[i + 1] - path[i])
     return np.vstack([start[None], path[i + 1 :]])
+
+
+def turn_on_the_spot(state: RobotState, heading_rad: float, config: DwaConfig) -> DwaCommand:
+    """Brake and turn towards ``heading_rad`` as fast as the dynamic window allows: a
+    unicycle turning while it walks sweeps an arc forward, which on a road may be into the
+    lane it is turning away from."""
+    v_lo, _, w_lo, w_hi = dynamic_window(state, config)
+    wanted_radps = math.remainder(heading_rad - state.yaw_rad, math.tau) / config.dt_s
+    yaw_rate = min(max(wanted_radps, w_lo), w_hi)
+    return DwaCommand(v_lo, yaw_rate, 0, np.array([[state.x_m, state.y_m]]))

@@ -97,6 +97,7 @@ class EpisodeRecorder:
         if record.nearest_vehicle_m is not None:
             message["nearest_vehicle_m"] = float(record.nearest_vehicle_m)
         message["waiting"] = str(record.waiting)
+        message["escape"] = str(record.escape)
         self._file.write(S.STEP, F.time_ns(record.t_s), message)
 
     def vehicles(self, t_s: float, vehicles: Iterable[Any]) -> None:

@@ -43,6 +43,9 @@ def test_a_folder_of_logs_becomes_tables(tmp_path):
     assert list(episodes["waiting_s"]) == pytest.approx([0.3] * 3)
     assert list(episodes["waiting_red_signal_s"]) == pytest.approx([0.1] * 3)
     assert list(episodes["waiting_vehicle_approaching_s"]) == pytest.approx([0.2] * 3)
+    # escapes on the crossing (logmaker): steps 9-11 (stepping back, then hurrying), 14
+    assert list(episodes["escapes"]) == [2.0] * 3
+    assert list(episodes["escapes_back"]) == [1.0] * 3
     for column in (
         "map",
         "reason",

@@ -113,6 +113,7 @@ def write_steps(
                 waiting={3: "red signal", 5: "vehicle approaching", 6: "vehicle approaching"}.get(
                     i, ""
                 ),
+                escape={9: "step back", 10: "step back", 11: "hurry", 14: "hurry"}.get(i, ""),
             )
         )
         recorder.vehicles(

@@ -151,12 +151,13 @@ def test_the_step_schema_is_the_step_record():
     schema = S.schema_of(S.STEP)
     assert tuple(schema["properties"]) == STEP_FIELDS
     optional = set(StepRecord._field_defaults)
-    assert optional == {"nearest_vehicle_m", "waiting"}  # absent from older logs' steps
+    assert optional == {"nearest_vehicle_m", "waiting", "escape"}  # absent from older logs
     assert schema["required"] == [name for name in STEP_FIELDS if name not in optional]
     assert schema["properties"]["step"] == {"type": "integer", "minimum": 0}
     assert schema["properties"]["x_m"] == {"type": "number"}
     assert schema["properties"]["nearest_vehicle_m"] == {"type": ["number", "null"]}
     assert schema["properties"]["label"] == schema["properties"]["waiting"] == {"type": "string"}
+    assert schema["properties"]["escape"] == {"type": "string"}
 
 
 def test_the_result_schema_names_every_outcome():
@@ -217,6 +218,7 @@ def test_round_trip_of_the_project_messages(full_log):
         "label": "sidewalk",
         "nearest_vehicle_m": None,
         "waiting": "red signal",
+        "escape": "",
     }
     assert log.steps[4]["label"] == "road" and log.steps[4]["waiting"] == ""
     (decision,) = log.relaxations
