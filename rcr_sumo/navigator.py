@@ -37,7 +37,12 @@ from enum import Enum
 
 import numpy as np
 
-from rcr_sumo.errors import PlanningError
+from rcr_sumo.errors import (
+    PlanningError,
+    require_integer,
+    require_non_negative,
+    require_positive,
+)
 from rcr_sumo.ltl import BuchiAutomaton, Formula, parse
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigation.crossing_guard import CrossingGuard
@@ -99,7 +104,8 @@ class NavigatorConfig:
     def __post_init__(self) -> None:
         if self.cost_map.robot_radius_m != self.dwa.robot_radius_m:
             raise PlanningError("cost_map and dwa must use the same robot_radius_m")
-        names = (
+        require_positive(
+            self,
             "goal_tolerance_m",
             "min_replan_interval_s",
             "far_replan_interval_s",
@@ -107,11 +113,14 @@ class NavigatorConfig:
             "periodic_replan_s",
             "trigger_check_interval_s",
         )
-        for name in names:
-            if not getattr(self, name) > 0:
-                raise PlanningError(f"NavigatorConfig.{name} must be positive")
-        if self.max_task_revisions_per_step < 0:
-            raise PlanningError("max_task_revisions_per_step must be >= 0")
+        require_non_negative(
+            self,
+            "urgent_change_distance_m",
+            "far_change_distance_m",
+            "static_speed_mps",
+            "static_range_m",
+        )
+        require_integer(self, "max_task_revisions_per_step")
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from rcr_sumo.errors import PlanningError
+from rcr_sumo.errors import ConfigError
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
@@ -374,7 +374,7 @@ def test_a_task_revised_between_plans_is_planned_for_at_once():
 
 
 def test_bad_trigger_interval_is_refused():
-    with pytest.raises(PlanningError):
+    with pytest.raises(ConfigError, match=r"NavigatorConfig\.trigger_check_interval_s = 0\.0"):
         NavigatorConfig(trigger_check_interval_s=0.0)
 
 

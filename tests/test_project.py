@@ -27,11 +27,11 @@ FLOORS = {
     "relaxation": 4,
     "navigation": 4,  # the navigator's parts (schedule, planner, tracker, guard)
     "navigator": 5,
-    "scenario": 5,
-    "evaluation": 6,
-    "cli": 7,
-    "__main__": 8,  # python -m rcr_sumo: the CLI itself
-    "commands": 7,
+    "scenario": 6,  # builds the navigator's configuration from its tables
+    "evaluation": 7,
+    "cli": 8,
+    "__main__": 9,  # python -m rcr_sumo: the CLI itself
+    "commands": 8,
 }
 SUMO_BRIDGE = PACKAGE / "sim" / "sumo_bridge.py"
 TESTS = REPO_ROOT / "tests"

@@ -62,46 +62,65 @@ def test_a_good_scenario_loads_with_defaults(tmp_path):
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        (("[sensor]", "[sensor]\nrange = 3"), r"sensor\.range: unknown key"),
-        (("[agent]", "[agnet]\n[agent]"), r"agnet: unknown key"),
-        (("seed = 3", 'seed = "three"'), r"scenario\.seed must be int, got 'three'"),
-        (("time_limit_s = 120", "time_limit_s = -5"), r"scenario\.time_limit_s must be positive"),
-        (("period_s = 4", "period_s = true"), r"traffic\.period_s must be float"),
-        (('method = "reactive"', 'method = "magic"'), r"unknown relaxation method 'magic'"),
-        (("threshold_m = 10", "threshold_m = -1"), r"threshold_m must be zero or more"),
-        (('kind = "random"', 'kind = "rush-hour"'), r"traffic\.kind must be one of"),
+        (("[sensor]", "[sensor]\nrange = 3"), r"sensor\.range: unknown key; did you mean range_m"),
+        (("[agent]", "[agnet]\n[agent]"), r"agnet: unknown table; did you mean agent\?"),
+        (("seed = 3", 'seed = "three"'), r"scenario\.seed = \"three\": must be an integer$"),
+        (("seed = 3", "seed = 3.0"), r"scenario\.seed = 3\.0: must be an integer$"),
+        (("time_limit_s = 120", "time_limit_s = -5"), r"time_limit_s = -5: must be a positive"),
+        (("period_s = 4", "period_s = true"), r"traffic\.period_s = true: must be a number$"),
+        (('method = "reactive"', 'method = "magic"'), r"method = \"magic\": must be one of react"),
+        (("threshold_m = 10", "threshold_m = -1"), r"threshold_m = -1: must be a number >= 0"),
+        (('kind = "random"', 'kind = "rush-hour"'), r"traffic\.kind = \"rush-hour\": must be one"),
         (
             ("start_xy_m = [10.0, 10.0]", "start_xy_m = [10.0]"),
-            r"agent\.start_xy_m must be \[x, y\]",
+            r"agent\.start_xy_m = \[10\.0\]: must be \[x, y\]",
         ),
         (("goal_xy_m = [90.0, 10.0]", ""), r"agent needs start_xy_m and goal_xy_m"),
-        (("max_speed_mps = 1.2", "max_speed_mps = 0"), r"robot: .*max_speed_mps must be positive"),
+        (("max_speed_mps = 1.2", "max_speed_mps = 0"), r"max_speed_mps = 0: must be a positive"),
         (("[relaxation]", '[task]\nformula = "F goal & G !road)"\n[relaxation]'), r"task\.formula"),
-        (("[relaxation]", '[task]\nformula = "G !road"\n[relaxation]'), r"must mention .*'goal'"),
+        (("[relaxation]", '[task]\nformula = "G !road"\n[relaxation]'), r"mentions .*'goal'"),
         (("[relaxation]", '[relaxation]\ncommonsense = "nope.txt"'), r"relaxation\.commonsense"),
         (
             ("[relaxation]", '[relaxation]\nmanhattan_axes = "diagonal"'),
-            r"relaxation\.manhattan_axes must be one of map, streets or an angle",
+            r"relaxation\.manhattan_axes = \"diagonal\": must be one of map, streets or an angle",
         ),
-        (("[relaxation]", "[relaxation]\nmanhattan_axes = true"), r"manhattan_axes must be str"),
-        (("[relaxation]", "[relaxation]\nmanhattan_axes = inf"), r"manhattan_axes must be fin"),
-        # once "known keys here: none": the table's keys are all looked up now
-        (("[robot]", "[robot]\nfoo = 1"), r"robot\.foo: unknown key \(known keys here: .*max_spe"),
-        (("start_xy_m = [10.0, 10.0]", "start_xy_m = [nan, 10.0]"), r"must be finite numbers"),
+        (("[relaxation]", "[relaxation]\nmanhattan_axes = true"), r"manhattan_axes = true: must"),
+        (("[relaxation]", "[relaxation]\nmanhattan_axes = inf"), r"manhattan_axes = inf: must"),
+        (
+            ("[relaxation]", "[relaxation]\nmanhattan_axes = 20\nmanhattan_angle_deg = 20"),
+            r"manhattan_axes: give it or manhattan_angle_deg, not both",
+        ),
+        # every key of the table is known: the error lists them
+        (("[robot]", "[robot]\nfoo = 1"), r"robot\.foo: unknown key; known: max_speed_mps, "),
+        (("[robot]", "[robot]\nspeed_samples = 2.5"), r"speed_samples = 2\.5: must be an integer"),
+        (("[robot]", "[robot]\npredict_time_s = 0.05"), r"predict_time_s = 0\.05: must be at lea"),
+        (("start_xy_m = [10.0, 10.0]", "start_xy_m = [nan, 10.0]"), r"two finite numbers"),
         # a misspelt or invented proposition is true nowhere: G !raod forbade nothing
         (
             ("[relaxation]", '[task]\nformula = "F goal & G(!raod & !lava)"\n[relaxation]'),
-            r"task\.formula names 'lava', 'raod', which no map or task defines; known: the "
-            r"classes unknown, sidewalk, crosswalk, road, grass, building, .*task\.propositions",
+            r"task\.formula = .*: must be a formula of known propositions, not 'lava', 'raod': "
+            r"the classes unknown, sidewalk, crosswalk, road, grass, building, .*task\.propositio",
         ),
         (
             ("[relaxation]", '[task]\npropositions = ["F lava"]\n[relaxation]'),
-            r"task\.propositions: 'F lava' is not a proposition name",
+            r"task\.propositions = \[\"F lava\"\]: must be a list of proposition names",
         ),
         (
             ("[relaxation]", "[task]\npropositions = [1]\n[relaxation]"),
-            r"task\.propositions must be a list of names",
+            r"task\.propositions = \[1\]: must be a list of strings",
         ),
+        # vehicles are asked for within SUMO's range only (else the world refuses mid-run)
+        (
+            ("[robot]", "[crossing]\nvehicle_range_m = 80\n[robot]"),
+            r"crossing\.vehicle_range_m = 80\.0: must be at most sumo\.subscription_range_m",
+        ),
+        (
+            ("[robot]", "[sumo]\nsubscription_range_m = 25\nlane_change_hold_m = 0\n[robot]"),
+            r"sumo\.subscription_range_m = 25\.0: must be at least 30",
+        ),
+        (("[robot]", "[sumo]\nlane_change_hold_m = 70\n[robot]"), r"within 0 and subscription_r"),
+        (("[robot]", "[robot]\n[robot.extra]"), r"robot\.extra: unknown key"),
+        (("[sensor]", "[agent.sample]\nseed = 1\n[sensor]"), r"agent.sample, not both"),
     ],
 )
 def test_mistakes_name_the_file_and_key(tmp_path, change, message):

@@ -132,7 +132,7 @@ MAP_MISTAKES = [
     ("start_xy_m = [150.0, 50.0]", r"agent\.start_xy_m = \[150\.0, 50\.0\] is inside a building"),
     ("start_xy_m = [5000.0, 95.8]", r"agent\.start_xy_m = \[5000\.0, 95\.8\] is off the map"),
     ("start_xy_m = [-10.25, 150.25]", r"is on no mapped ground \(no lane or polygon\)"),
-    ("start_xy_m = [nan, 95.8]", r"agent\.start_xy_m must be finite numbers"),
+    ("start_xy_m = [nan, 95.8]", r"agent\.start_xy_m = \[nan, 95\.8\]: must be \[x, y\], two fin"),
     ("start_xy_m = [40.0, 100.0]", r"\[40\.0, 100\.0\] is on road, which task\.formula forbids"),
     ("start_xy_m = [20.0, 20.0]", r"is on grass, which task\.formula forbids from the first"),
     ("start_xy_m = [99.75, 96.75]", r"is on crosswalk, which task\.formula forbids"),

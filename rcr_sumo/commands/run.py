@@ -53,6 +53,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"wall-clock limit of the worker in seconds (default {DEFAULT_TIMEOUT_S:g})",
     )
     add_cache_dir_option(parser)
+    parser.add_argument(
+        "--print-config",
+        action="store_true",
+        help="print the effective configuration (every key, defaults filled in, --method "
+        "and --output applied) as a scenario file, and run nothing",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -62,13 +68,16 @@ def run(args: argparse.Namespace) -> int:
         run_episode,
         run_episode_isolated,
     )
-    from rcr_sumo.scenario import load_scenario
+    from rcr_sumo.scenario import config_toml, load_scenario
 
     if args.episode < 0:
         raise InputError(f"--episode must be zero or more, got {args.episode}")
     # Every mistake in the file, its map or the output folder is reported here, before the
     # worker starts (a worker's error would come back as a crash with a traceback).
     scenario = load_scenario(args.scenario)
+    if args.print_config:
+        print(config_toml(scenario.overridden(args.method, args.output)), end="")
+        return 0
     cache_dir = cache_root(args.cache_dir)
     if args.output is not None:
         check_output_folder(args.output, "--output")

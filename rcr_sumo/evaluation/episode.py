@@ -29,20 +29,18 @@ from rcr_sumo.ltl import parse
 from rcr_sumo.maps.nets import NetFiles, read_credit
 from rcr_sumo.maps.rasterise import cache_path, cached_semantic_map, source_digest
 from rcr_sumo.maps.semantic_map import WALKABLE_CLASSES, Label, SemanticMap
-from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig, StepReport
-from rcr_sumo.planning.global_path import CostMapConfig
+from rcr_sumo.navigator import NavigationStatus, Navigator, StepReport
 from rcr_sumo.recording.crash_note import write_crash_note
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
 from rcr_sumo.recording.records import Outcome, StepRecord
 from rcr_sumo.regions.growing import split_instances
 from rcr_sumo.relaxation.policies import RelaxationPolicy, constrained_classes
-from rcr_sumo.scenario import Scenario, load_scenario
+from rcr_sumo.scenario import VEHICLES_LOGGED_RANGE_M, Scenario, effective_config, load_scenario
 from rcr_sumo.sim.interface import Pose
-from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
+from rcr_sumo.sim.sumo_bridge import SumoWorld
 from rcr_sumo.sim.traffic import TrafficFiles, random_traffic
 from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S, WorkerResult, run_in_worker
 
-NEAR_MISS_MARGIN_M = 1.0
 VEHICLES_EVERY_STEPS = 2  # vehicles are logged at half the step rate: most of a log's bytes
 
 
@@ -152,9 +150,9 @@ def run_episode(
 ) -> EpisodeOutcome:
     """Run one episode here, in this process (see :func:`run_episode_isolated`)."""
     started = time.perf_counter()
-    scenario = load_scenario(request.scenario_path)
-    method = request.method or scenario.relaxation.method
-    relaxation = replace(scenario.relaxation, method=method)
+    scenario = load_scenario(request.scenario_path).overridden(request.method)
+    method = scenario.relaxation.method
+    relaxation = scenario.relaxation
     output_dir = _output_dir(request, scenario)
     output_dir.mkdir(parents=True, exist_ok=True)
     ident = episode_id(scenario.name, method, request.episode)
@@ -166,17 +164,7 @@ def run_episode(
     start_xy, goal_xy = scenario.endpoints(semantic, request.episode)
     traffic = prepare_traffic(scenario, cache_dir)
     policy = RelaxationPolicy(relaxation, parse(scenario.task), max(semantic.size_m))
-    robot = scenario.robot
-    config = NavigatorConfig(
-        dwa=robot,
-        cost_map=CostMapConfig(robot_radius_m=robot.robot_radius_m),
-        sensor=scenario.sensor,
-    )
-    sumo = SumoConfig(
-        step_length_s=scenario.step_length_s,
-        seed=scenario.seed,
-        agent_radius_m=robot.robot_radius_m,
-    )
+    config, sumo = scenario.navigator, scenario.sumo
     start = Pose(*start_xy, math.atan2(goal_xy[1] - start_xy[1], goal_xy[0] - start_xy[0]))
     meta = {
         "episode_id": ident,
@@ -202,7 +190,8 @@ def run_episode(
         start_xy_m=start_xy,
         goal_xy_m=goal_xy,
     )
-    recorder = EpisodeRecorder(log_path, _scenario_metadata(scenario), meta) if log_path else None
+    scenario_meta = _scenario_metadata(scenario.overridden(output_dir=output_dir))
+    recorder = EpisodeRecorder(log_path, scenario_meta, meta) if log_path else None
     try:
         with SumoWorld(
             scenario.net.net_path, traffic, semantic, start, sumo, cache_dir=cache_dir
@@ -214,7 +203,9 @@ def run_episode(
                 )
             else:
                 navigator = CommandReplay(world, policy.initial_task(), request.replay_commands)
-            loop = _EpisodeLoop(world, navigator, policy, semantic, recorder, goal_xy)
+            loop = _EpisodeLoop(
+                world, navigator, policy, semantic, recorder, goal_xy, scenario.safety
+            )
             outcome = loop.run(scenario.time_limit_s, progress)
         outcome = replace(
             base,
@@ -253,6 +244,7 @@ def _scenario_metadata(scenario: Scenario) -> dict:
         "file": str(scenario.path),
         "rcr_sumo_version": __version__,
         "content": dict(scenario.raw),
+        "config": effective_config(scenario),  # every value the episode used
     }
 
 
@@ -294,7 +286,7 @@ _OUTCOME_OF_STATUS = {
 class _EpisodeLoop:
     """Steps the navigator in the world and keeps the episode's books."""
 
-    def __init__(self, world, navigator, policy, semantic, recorder, goal_xy):
+    def __init__(self, world, navigator, policy, semantic, recorder, goal_xy, safety):
         self.world, self.navigator, self.policy = world, navigator, policy
         self.semantic, self.recorder, self.goal_xy = semantic, recorder, goal_xy
         self.distance_m = dict.fromkeys(WALKABLE_CLASSES, 0.0)
@@ -306,6 +298,7 @@ class _EpisodeLoop:
         self._near_ids: set[str] = set()
         self._decisions_logged = 0
         self._task_logged = None
+        self.near_miss_margin_m = safety.near_miss_margin_m
 
     def run(self, time_limit_s: float, progress: ProgressCallback | None) -> dict:
         world, navigator = self.world, self.navigator
@@ -368,7 +361,7 @@ class _EpisodeLoop:
         if label.key in self.distance_m:
             self.distance_m[label.key] += moved_m
         self.trace_xy_m.append((pose.x_m, pose.y_m))
-        safety = self.world.safety_report(NEAR_MISS_MARGIN_M)
+        safety = self.world.safety_report(self.near_miss_margin_m)
         self.min_vehicle_distance_m = min(self.min_vehicle_distance_m, safety.min_clearance_m)
         if safety.collision:
             self.collisions += len(safety.collision_ids)
@@ -400,7 +393,7 @@ class _EpisodeLoop:
             )
         )
         if step % VEHICLES_EVERY_STEPS == 0:
-            rec.vehicles(t_s, self.world.nearby_obstacles(30.0))
+            rec.vehicles(t_s, self.world.nearby_obstacles(VEHICLES_LOGGED_RANGE_M))
         if navigator.task != self._task_logged:
             reason = "initial" if self._task_logged is None else "relaxation"
             rec.task(t_s, str(navigator.task), reason)

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rcr_sumo.errors import PlanningError
+from rcr_sumo.errors import require_non_negative, require_positive
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.planning.dwa import DwaConfig, closest_on_polyline, distance_to_polyline
 from rcr_sumo.planning.vehicle_prediction import (
@@ -119,7 +119,8 @@ class CrossingConfig:
         return self.fresh_green_s + self.kerb_margin_m / self.walk_speed_mps
 
     def __post_init__(self) -> None:
-        positive = (
+        require_positive(
+            self,
             "clearance_m",
             "walk_speed_mps",
             "lookahead_m",
@@ -128,11 +129,8 @@ class CrossingConfig:
             "sample_step_m",
             "prediction_step_s",
         )
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise PlanningError(f"CrossingConfig.{name} must be positive, got {value}")
-        for name in (
+        require_non_negative(
+            self,
             "min_gap_s",
             "signal_margin_s",
             "fresh_green_s",
@@ -146,10 +144,7 @@ class CrossingConfig:
             "yield_margin_m",
             "moving_vehicle_mps",
             "moving_vehicle_margin_m",
-        ):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise PlanningError(f"CrossingConfig.{name} must be >= 0, got {value}")
+        )
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rcr_sumo.errors import PlanningError
+from rcr_sumo.errors import require, require_integer, require_non_negative, require_positive
 from rcr_sumo.planning.global_path import Corridor
 
 
@@ -57,7 +57,8 @@ class DwaConfig:
     weight_obstacle: float = 1.5
 
     def __post_init__(self) -> None:
-        positive = (
+        require_positive(
+            self,
             "max_speed_mps",
             "max_accel_mps2",
             "max_yaw_rate_radps",
@@ -69,18 +70,21 @@ class DwaConfig:
             "obstacle_range_m",
             "obstacle_influence_m",
         )
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise PlanningError(f"DwaConfig.{name} must be positive, got {value}")
-        if not 0 <= self.min_speed_mps <= self.max_speed_mps:
-            raise PlanningError("DwaConfig needs 0 <= min_speed_mps <= max_speed_mps")
-        if self.predict_time_s < self.dt_s:
-            raise PlanningError("DwaConfig.predict_time_s must be at least dt_s")
-        if self.speed_samples < 2 or self.yaw_rate_samples < 2:
-            raise PlanningError("DwaConfig needs at least 2 speed and 2 yaw-rate samples")
-        if self.safety_margin_m < 0:
-            raise PlanningError("DwaConfig.safety_margin_m must be >= 0")
+        require_non_negative(
+            self,
+            "safety_margin_m",
+            "weight_target",
+            "weight_heading",
+            "weight_path",
+            "weight_speed",
+            "weight_inflation",
+            "weight_obstacle",
+        )
+        within = f"within 0 and max_speed_mps ({self.max_speed_mps})"
+        require(self, "min_speed_mps", 0 <= self.min_speed_mps <= self.max_speed_mps, within)
+        at_least = f"at least dt_s ({self.dt_s}, the step length)"
+        require(self, "predict_time_s", self.predict_time_s >= self.dt_s, at_least)
+        require_integer(self, "speed_samples", "yaw_rate_samples", minimum=2)
 
     @property
     def steps(self) -> int:

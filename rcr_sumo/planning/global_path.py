@@ -23,7 +23,13 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from rcr_sumo.errors import PlanningError
+from rcr_sumo.errors import (
+    PlanningError,
+    require,
+    require_finite,
+    require_non_negative,
+    require_positive,
+)
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.regions.growing import RegionMap
 from rcr_sumo.regions.transition_system import TransitionSystem
@@ -44,14 +50,10 @@ class CostMapConfig:
     unseen_cost: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (self.robot_radius_m > 0 and math.isfinite(self.robot_radius_m)):
-            raise PlanningError(f"robot_radius_m must be positive, got {self.robot_radius_m}")
-        if not (self.inflation_cost >= 0 and math.isfinite(self.inflation_cost)):
-            raise PlanningError(f"inflation_cost must be >= 0, got {self.inflation_cost}")
-        if self.start_snap_m < 0:
-            raise PlanningError(f"start_snap_m must be >= 0, got {self.start_snap_m}")
-        if not (self.unseen_cost >= 1 and math.isfinite(self.unseen_cost)):
-            raise PlanningError(f"unseen_cost must be >= 1, got {self.unseen_cost}")
+        require_positive(self, "robot_radius_m")
+        require_non_negative(self, "inflation_cost", "start_snap_m")
+        require_finite(self, "unseen_cost")
+        require(self, "unseen_cost", self.unseen_cost >= 1, "a number >= 1")
 
 
 @dataclass(frozen=True)

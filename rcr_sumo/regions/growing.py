@@ -47,7 +47,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from rcr_sumo.errors import MapError
+from rcr_sumo.errors import MapError, require_positive
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 
 NO_REGION = -1
@@ -68,8 +68,7 @@ class RegionConfig:
     use_segments: bool = True  # split by the map's segment layer where it has one
 
     def __post_init__(self) -> None:
-        if not np.isfinite(self.tile_size_m) or self.tile_size_m <= 0:
-            raise MapError(f"tile_size_m must be positive, got {self.tile_size_m}")
+        require_positive(self, "tile_size_m")
 
 
 @dataclass(frozen=True)

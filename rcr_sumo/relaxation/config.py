@@ -14,7 +14,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from rcr_sumo.errors import InputError
+from rcr_sumo.errors import (
+    require,
+    require_finite,
+    require_integer,
+    require_non_negative,
+    require_one_of,
+)
 from rcr_sumo.relaxation.commonsense import CommonsenseSource, PaperScores
 from rcr_sumo.relaxation.methods import METHOD_CLASSES
 from rcr_sumo.relaxation.scores import PAPER_WEIGHT, Scoring, weight_for_crossover
@@ -48,28 +54,23 @@ class RelaxationConfig:
     manhattan_angle_deg: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise InputError(
-                f"unknown relaxation method {self.method!r}; choose one of: {', '.join(METHODS)}"
-            )
-        if not self.threshold_m >= 0:
-            raise InputError(f"relaxation threshold_m must be zero or more, got {self.threshold_m}")
-        if self.weight is not None and self.grass_over_crosswalk_m is not None:
-            raise InputError("give either weight or grass_over_crosswalk_m, not both")
-        if self.weight is None and self.grass_over_crosswalk_m is None:
-            raise InputError("give weight or grass_over_crosswalk_m")
-        if self.weight is not None and not self.weight >= 0:
-            raise InputError(f"relaxation weight must be zero or more, got {self.weight}")
-        if self.grass_over_crosswalk_m is not None and not self.grass_over_crosswalk_m > 0:
-            raise InputError(
-                f"grass_over_crosswalk_m must be positive, got {self.grass_over_crosswalk_m}"
-            )
-        if self.max_relaxations < 1:
-            raise InputError(f"max_relaxations must be at least 1, got {self.max_relaxations}")
-        if not math.isfinite(self.manhattan_angle_deg):
-            raise InputError(
-                f"manhattan_angle_deg must be a finite number, got {self.manhattan_angle_deg}"
-            )
+        require_one_of(self, "method", METHODS)
+        require(self, "threshold_m", self.threshold_m >= 0, "a number >= 0")  # inf: never
+        for name in ("weight", "grass_over_crosswalk_m"):
+            if getattr(self, name) is not None:
+                require_non_negative(self, name)
+        require(
+            self,
+            "grass_over_crosswalk_m",
+            self.grass_over_crosswalk_m is None or self.grass_over_crosswalk_m > 0,
+            "a positive number",
+        )
+        given = self.weight is not None, self.grass_over_crosswalk_m is not None
+        require(self, "grass_over_crosswalk_m", not all(given), "left out when weight is given")
+        require(self, "weight", any(given), "given, or grass_over_crosswalk_m instead")
+        require_integer(self, "seed")
+        require_integer(self, "max_relaxations", minimum=1)
+        require_finite(self, "manhattan_angle_deg")
         if self.uses_scores:
             for label in ("crosswalk", "grass", "road"):
                 self.commonsense.score(label)  # a label with no score fails here, not mid-run

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rcr_sumo.errors import SimulationError
+from rcr_sumo.errors import require_positive
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.sim.interface import Pose
 
@@ -29,8 +29,7 @@ class SensorConfig:
     line_of_sight: bool = False  # buildings hide what is behind them
 
     def __post_init__(self) -> None:
-        if not self.full and not (math.isfinite(self.range_m) and self.range_m > 0):
-            raise SimulationError(f"sensor range_m must be positive, got {self.range_m}")
+        require_positive(self, "range_m")  # even when full: a scenario may turn full off
 
 
 class AgentMap:

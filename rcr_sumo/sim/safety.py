@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rcr_sumo.errors import SimulationError
+from rcr_sumo.errors import require_non_negative, require_positive
 from rcr_sumo.sim.interface import MovingObstacle
 
 
@@ -25,10 +25,8 @@ class SafetyConfig:
     near_miss_margin_m: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.robot_radius_m) and self.robot_radius_m > 0):
-            raise SimulationError(f"robot_radius_m must be positive, got {self.robot_radius_m}")
-        if not (math.isfinite(self.near_miss_margin_m) and self.near_miss_margin_m >= 0):
-            raise SimulationError(f"near_miss_margin_m must be >= 0, got {self.near_miss_margin_m}")
+        require_positive(self, "robot_radius_m")
+        require_non_negative(self, "near_miss_margin_m")
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,16 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
 from rcr_sumo.caches import cache_root
-from rcr_sumo.errors import InputError, SimulationError
+from rcr_sumo.errors import (
+    InputError,
+    SimulationError,
+    require,
+    require_arguments,
+    require_integer,
+    require_non_negative,
+    require_one_of,
+    require_positive,
+)
 from rcr_sumo.maps.semantic_map import SemanticMap
 from rcr_sumo.maps.vehicle_classes import MOTOR_TRAFFIC_CLASSES
 from rcr_sumo.sim.interface import (  # unicycle_step: re-exported for older imports
@@ -126,6 +135,10 @@ _OPEN_SIMULATION: SumoWorld | None = None
 # --------------------------------------------------------------------------- configuration
 
 
+PEDESTRIAN_MODELS = ("striping", "nonInteracting", "jupedsim")
+COLLISION_ACTIONS = ("none", "warn", "teleport", "remove")  # SUMO's --collision.action
+
+
 @dataclass(frozen=True)
 class SumoConfig:
     """How SUMO runs and how the agent appears in it."""
@@ -150,35 +163,21 @@ class SumoConfig:
     lane_change_hold_m: float = 50.0
     # SUMO sees the person this much wider on each side than its disc (see _add_agent)
     agent_lateral_margin_m: float = 0.3
+    # more sumo options, after rcr-sumo's own: outputs ("--fcd-output", "fcd.xml"), ...
     extra_args: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        positive = {
-            "step_length_s": self.step_length_s,
-            "agent_radius_m": self.agent_radius_m,
-            "subscription_range_m": self.subscription_range_m,
-            "placement_tolerance_m": self.placement_tolerance_m,
-        }
-        for name, value in positive.items():
-            if not (math.isfinite(value) and value > 0):
-                raise SimulationError(f"SumoConfig.{name} must be positive, got {value}")
-        if not (math.isfinite(self.signal_lookahead_m) and self.signal_lookahead_m >= 0):
-            raise SimulationError(f"signal_lookahead_m must be >= 0, got {self.signal_lookahead_m}")
-        if not (math.isfinite(self.agent_lateral_margin_m) and self.agent_lateral_margin_m >= 0):
-            raise SimulationError(
-                f"agent_lateral_margin_m must be >= 0, got {self.agent_lateral_margin_m}"
-            )
-        if not (0 <= self.lane_change_hold_m <= self.subscription_range_m):
-            raise SimulationError(
-                f"lane_change_hold_m must be within 0 and subscription_range_m "
-                f"({self.subscription_range_m}), got {self.lane_change_hold_m}"
-            )
-        if not (math.isfinite(self.warmup_s) and self.warmup_s >= 0):
-            raise SimulationError(f"warmup_s must be >= 0, got {self.warmup_s}")
-        if self.pedestrian_model not in ("striping", "nonInteracting", "jupedsim"):
-            raise SimulationError(f"unknown pedestrian model {self.pedestrian_model!r}")
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise SimulationError(f"seed must be a non-negative int, got {self.seed!r}")
+        require_positive(
+            self, "step_length_s", "agent_radius_m", "subscription_range_m", "placement_tolerance_m"
+        )
+        require_non_negative(self, "signal_lookahead_m", "agent_lateral_margin_m", "warmup_s")
+        within = f"within 0 and subscription_range_m ({self.subscription_range_m})"
+        hold_m = self.lane_change_hold_m
+        require(self, "lane_change_hold_m", 0 <= hold_m <= self.subscription_range_m, within)
+        require_one_of(self, "pedestrian_model", PEDESTRIAN_MODELS)
+        require_one_of(self, "collision_action", COLLISION_ACTIONS)
+        require_integer(self, "seed")
+        require_arguments(self, "extra_args")
 
 
 @dataclass(frozen=True)

@@ -9,13 +9,21 @@ so a scenario's traffic is reproducible from its seed alone.
 from __future__ import annotations
 
 import hashlib
-import math
 import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from rcr_sumo.errors import InputError, SimulationError
+from rcr_sumo.errors import (
+    InputError,
+    SimulationError,
+    require,
+    require_arguments,
+    require_finite,
+    require_integer,
+    require_non_negative,
+    require_positive,
+)
 from rcr_sumo.sumo_tools import run_program, tool_script
 
 
@@ -35,22 +43,17 @@ class TrafficConfig:
     extra_args: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise InputError(f"traffic seed must be a non-negative int, got {self.seed!r}")
-        if not (math.isfinite(self.period_s) and self.period_s > 0):
-            raise InputError(f"traffic period_s must be positive, got {self.period_s}")
-        if not (math.isfinite(self.begin_s) and math.isfinite(self.end_s)):
-            raise InputError("traffic begin_s and end_s must be finite")
-        if not 0 <= self.begin_s < self.end_s:
-            raise InputError(
-                f"traffic needs 0 <= begin_s < end_s, got {self.begin_s}, {self.end_s}"
-            )
-        if not (math.isfinite(self.fringe_factor) and self.fringe_factor >= 1):
-            raise InputError(f"fringe_factor must be >= 1, got {self.fringe_factor}")
-        if not (math.isfinite(self.min_distance_m) and self.min_distance_m >= 0):
-            raise InputError(f"min_distance_m must be >= 0, got {self.min_distance_m}")
-        if not re.fullmatch(r"[a-z][a-z0-9_]*", self.vehicle_class):
-            raise InputError(f"bad vehicle class {self.vehicle_class!r}")
+        require_integer(self, "seed")
+        require_positive(self, "period_s")
+        require_non_negative(self, "begin_s", "min_distance_m")
+        require_positive(self, "end_s")
+        require(self, "end_s", self.end_s > self.begin_s, f"after begin_s ({self.begin_s})")
+        require_finite(self, "fringe_factor")
+        require(self, "fringe_factor", self.fringe_factor >= 1, "a number >= 1")
+        vehicle_class = r"[a-z][a-z0-9_]*"
+        ok = isinstance(self.vehicle_class, str) and re.fullmatch(vehicle_class, self.vehicle_class)
+        require(self, "vehicle_class", bool(ok), "a SUMO vehicle class (passenger, bus, ...)")
+        require_arguments(self, "extra_args")
 
     def file_stem(self) -> str:
         """A name that differs whenever the generated traffic would."""

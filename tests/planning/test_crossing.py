@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rcr_sumo.errors import PlanningError, SimulationError
+from rcr_sumo.errors import ConfigError, SimulationError
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.planning import crossing
 from rcr_sumo.planning.crossing import (
@@ -66,7 +66,7 @@ RED = PedestrianSignal("cw", False, 1.0, 10.0, "red")
     ],
 )
 def test_bad_config_is_refused(field, value):
-    with pytest.raises(PlanningError):
+    with pytest.raises(ConfigError, match=rf"CrossingConfig\.{field} = "):
         CrossingConfig(**{field: value})
 
 

@@ -8,7 +8,7 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rcr_sumo.errors import PlanningError
+from rcr_sumo.errors import ConfigError
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.planning.dwa import (
     Circle,
@@ -171,7 +171,7 @@ def test_lookahead_point_walks_along_the_path_and_waits_at_sharp_corners():
     ],
 )
 def test_config_is_validated(bad):
-    with pytest.raises(PlanningError):
+    with pytest.raises(ConfigError, match=rf"DwaConfig\.{next(iter(bad))} = "):
         DwaConfig(**bad)
 
 

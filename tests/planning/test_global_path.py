@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rcr_sumo.errors import PlanningError
+from rcr_sumo.errors import ConfigError, PlanningError
 from rcr_sumo.ltl import parse, to_buchi
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.planning.global_path import CostMapConfig, build_corridor, plan_global_path
@@ -96,7 +96,7 @@ def test_start_far_outside_the_corridor_is_no_path():
 
 
 def test_config_and_empty_corridor_are_validated():
-    with pytest.raises(PlanningError):
+    with pytest.raises(ConfigError, match="robot_radius_m = 0.0: must be a positive number"):
         CostMapConfig(robot_radius_m=0.0)
     with pytest.raises(PlanningError):
         build_corridor(grow_regions(street_town()), [], CostMapConfig())

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from rcr_sumo.errors import InputError
+from rcr_sumo.errors import ConfigError, InputError
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
@@ -170,14 +170,15 @@ def test_constrained_classes_of_tasks():
 @pytest.mark.parametrize(
     ("settings", "message"),
     [
-        ({"method": "sideways"}, "unknown relaxation method 'sideways'"),
-        ({"threshold_m": -1.0}, "threshold_m must be zero or more"),
-        ({"weight": 1.0, "grass_over_crosswalk_m": 30.0}, "not both"),
-        ({"max_relaxations": 0}, "at least 1"),
+        ({"method": "sideways"}, "method = 'sideways': must be one of reactive, zero, full"),
+        ({"threshold_m": -1.0}, "threshold_m = -1.0: must be a number >= 0"),
+        ({"weight": 1.0, "grass_over_crosswalk_m": 30.0}, "left out when weight is given"),
+        ({"max_relaxations": 0}, "max_relaxations = 0: must be an integer >= 1"),
+        ({"seed": -1}, "seed = -1: must be an integer >= 0"),
     ],
 )
 def test_bad_relaxation_settings_fail_before_any_run(settings, message):
-    with pytest.raises(InputError, match=message):
+    with pytest.raises(ConfigError, match=message):
         RelaxationConfig(**settings)
 
 
@@ -207,5 +208,5 @@ def test_the_trigger_and_the_distance_score_measure_along_the_configured_axes():
             abs(ex * math.cos(turned) + ey * math.sin(turned))
             + abs(ey * math.cos(turned) - ex * math.sin(turned))
         )
-    with pytest.raises(InputError, match="manhattan_angle_deg must be a finite"):
+    with pytest.raises(ConfigError, match="manhattan_angle_deg = nan: must be a finite"):
         RelaxationConfig(manhattan_angle_deg=math.nan)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rcr_sumo.errors import SimulationError
+from rcr_sumo.errors import ConfigError
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.perception import SemanticLidar, SensorConfig
@@ -56,5 +56,5 @@ def test_line_of_sight_hides_cells_behind_buildings():
 
 
 def test_sensor_range_is_validated():
-    with pytest.raises(SimulationError):
+    with pytest.raises(ConfigError, match="SensorConfig.range_m = 0.0"):
         SensorConfig(range_m=0.0)

@@ -9,7 +9,7 @@ import pytest
 from shapely import affinity
 from shapely.geometry import Point, box
 
-from rcr_sumo.errors import SimulationError
+from rcr_sumo.errors import ConfigError
 from rcr_sumo.sim.interface import MovingObstacle
 from rcr_sumo.sim.safety import (
     SafetyConfig,
@@ -92,7 +92,7 @@ def test_a_touching_car_is_a_collision_and_a_close_one_a_near_miss():
 
 
 def test_config_is_validated():
-    with pytest.raises(SimulationError):
+    with pytest.raises(ConfigError, match="robot_radius_m"):
         SafetyConfig(robot_radius_m=0.0)
-    with pytest.raises(SimulationError):
+    with pytest.raises(ConfigError, match="near_miss_margin_m = -1.0: must be a number >= 0"):
         SafetyConfig(near_miss_margin_m=-1.0)

@@ -18,7 +18,7 @@ import pytest
 import sumolib
 from shapely.geometry import LineString, Point
 
-from rcr_sumo.errors import SimulationError
+from rcr_sumo.errors import ConfigError, SimulationError
 from rcr_sumo.maps.semantic_map import SemanticMap
 from rcr_sumo.sim.interface import Pose, World, unicycle_step
 from rcr_sumo.sim.safety import check_safety
@@ -104,9 +104,9 @@ def test_world_protocol_and_conversions():
     assert (car.vx_mps, car.vy_mps, car.heading_rad) == pytest.approx((5.0, 0.0, 0.0))
     north = vehicle_obstacle("n", (0.0, 10.0), 0.0, 2.0, 5.0, 2.0)
     assert (north.x_m, north.y_m, north.vy_mps) == pytest.approx((0.0, 7.5, 2.0))
-    with pytest.raises(SimulationError):
+    with pytest.raises(ConfigError, match="step_length_s"):
         SumoConfig(step_length_s=0.0)
-    with pytest.raises(SimulationError):
+    with pytest.raises(ConfigError, match="pedestrian_model = 'nonsense': must be one of"):
         SumoConfig(pedestrian_model="nonsense")
 
 

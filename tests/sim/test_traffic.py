@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from rcr_sumo.errors import InputError
+from rcr_sumo.errors import ConfigError, InputError
 from rcr_sumo.sim.traffic import (
     TrafficConfig,
     TrafficFiles,
@@ -69,7 +69,7 @@ def test_user_traffic_files(tmp_path):
 def test_config_is_validated(tmp_path):
     for bad in ({"period_s": 0}, {"seed": -1}, {"begin_s": 10, "end_s": 5}, {"fringe_factor": 0.5},
                 {"vehicle_class": "car; rm"}):
-        with pytest.raises(InputError):
+        with pytest.raises(ConfigError, match=rf"TrafficConfig\.({'|'.join(bad)}) = "):
             TrafficConfig(**bad)
     with pytest.raises(InputError, match="does not exist"):
         random_traffic(tmp_path / "none.net.xml", tmp_path, TrafficConfig())

@@ -1,0 +1,188 @@
+"""A scenario as rcr-sumo runs it: every table read, checked and resolved.
+
+:func:`rcr_sumo.scenario.load.load_scenario` builds a :class:`Scenario` from a file; the
+checks that need the net's map (start and goal on walkable ground the task allows) are
+:meth:`Scenario.check_on_map`'s, run once before any episode.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from rcr_sumo.errors import RcrError, ScenarioError
+from rcr_sumo.ltl import to_buchi
+from rcr_sumo.maps.nets import NetFiles
+from rcr_sumo.maps.rasterise import cached_semantic_map
+from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.navigator import NavigatorConfig
+from rcr_sumo.planning.dwa import DwaConfig
+from rcr_sumo.relaxation.config import RelaxationConfig
+from rcr_sumo.scenario.tables import EndpointSampling
+from rcr_sumo.sim.perception import SensorConfig
+from rcr_sumo.sim.safety import SafetyConfig
+from rcr_sumo.sim.sumo_bridge import SumoConfig
+from rcr_sumo.sim.traffic import TrafficConfig, TrafficFiles
+
+
+@dataclass(frozen=True)
+class TrafficSpec:
+    """Where vehicles come from: SUMO's randomTrips (``random``), the user's own route files
+    or ``.sumocfg`` (``files``), or nowhere (both None)."""
+
+    random: TrafficConfig | None = None
+    files: TrafficFiles | None = None
+
+    @property
+    def kind(self) -> str:
+        return "random" if self.random else "files" if self.files else "none"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A scenario file's every setting, defaults filled in, paths resolved (see
+    scenarios/README.md; :func:`rcr_sumo.scenario.effective_config` writes it back)."""
+
+    path: Path
+    name: str
+    net: NetFiles
+    resolution_m: float
+    seed: int
+    time_limit_s: float
+    step_length_s: float
+    output_dir: Path
+    traffic: TrafficSpec
+    task: str
+    relaxation: RelaxationConfig
+    navigator: NavigatorConfig  # with the robot, sensor, cost map, regions and crossing
+    sumo: SumoConfig
+    safety: SafetyConfig
+    start_xy_m: tuple[float, float] | None = None
+    goal_xy_m: tuple[float, float] | None = None
+    sampling: EndpointSampling | None = None
+    propositions: tuple[str, ...] = ()  # the task's declared propositions
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False)  # the file as read
+
+    @property
+    def robot(self) -> DwaConfig:
+        return self.navigator.dwa
+
+    @property
+    def sensor(self) -> SensorConfig:
+        return self.navigator.sensor
+
+    def overridden(self, method: str | None = None, output_dir: Path | None = None) -> Scenario:
+        """This scenario with the command line's overrides: a relaxation method, an output
+        folder (None: keep the file's)."""
+        scenario = self
+        if method is not None:
+            scenario = replace(scenario, relaxation=replace(self.relaxation, method=method))
+        if output_dir is not None:
+            scenario = replace(scenario, output_dir=Path(output_dir).resolve())
+        return scenario
+
+    def endpoints(self, semantic: SemanticMap, episode: int = 0):
+        """Start and goal of an episode: the fixed ones, or episode ``episode``'s sample."""
+        if self.sampling is None:
+            return self.start_xy_m, self.goal_xy_m
+        rng = np.random.default_rng([self.sampling.seed, episode])
+        return sample_start_goal(
+            semantic,
+            rng,
+            self.sampling.min_distance_m,
+            self.sampling.max_distance_m,
+            clearance_m=self.robot.robot_radius_m,
+        )
+
+    def check_against(self, semantic: SemanticMap) -> None:
+        """Fixed start and goal must lie on the map, outside buildings, and the task must
+        allow the ground the agent starts on (the start is never relaxed)."""
+        for key, xy in (("agent.start_xy_m", self.start_xy_m), ("agent.goal_xy_m", self.goal_xy_m)):
+            if xy is None:
+                continue
+            label = Label(int(semantic.label_at(*xy)))
+            if label is Label.UNKNOWN:
+                xmin, ymin, xmax, ymax = semantic.bounds_m
+                inside = xmin <= xy[0] <= xmax and ymin <= xy[1] <= ymax
+                where = "on no mapped ground (no lane or polygon)" if inside else "off the map"
+                raise ScenarioError(
+                    f"{self.path}: {key} = {list(xy)} is {where} "
+                    f"(x {xmin:.0f}..{xmax:.0f}, y {ymin:.0f}..{ymax:.0f})"
+                )
+            if label is Label.BUILDING:
+                raise ScenarioError(f"{self.path}: {key} = {list(xy)} is inside a building")
+        if self.start_xy_m is not None:
+            start_label = Label(int(semantic.label_at(*self.start_xy_m)))
+            where = f"agent.start_xy_m = {list(self.start_xy_m)} is on {start_label.key}"
+        else:
+            start_label, where = Label.SIDEWALK, "agent.sample starts the agent on a sidewalk"
+        if not self.task_allows_start(start_label):
+            raise ScenarioError(
+                f"{self.path}: {where}, which task.formula forbids from the first step "
+                f"({self.task}); the start is never relaxed, so start where the task allows"
+            )
+
+    def task_allows_start(self, label: Label) -> bool:
+        """Whether the task's automaton has a move on the first step for a start on
+        ``label`` (the navigator's start check, before any episode runs)."""
+        automaton = to_buchi(self.task)
+        return bool(automaton.successors(automaton.initial, frozenset({label.key})))
+
+    def semantic_map(self, cache_dir: Path | None = None) -> SemanticMap:
+        """The net's semantic map (cached under ``cache_dir``, see rcr_sumo.caches); a net
+        that cannot be read is this scenario's error."""
+        try:
+            return cached_semantic_map(self.net, self.resolution_m, cache_dir)
+        except RcrError as error:
+            raise ScenarioError(f"{self.path}: scenario.net: {error}") from None
+
+    def check_on_map(
+        self, episodes: tuple[int, ...] = (0,), cache_dir: Path | None = None
+    ) -> SemanticMap:
+        """Every check that needs the map, in the caller's process before any worker:
+        the net reads, start and goal are on walkable ground the task allows, and the
+        sampler finds endpoints for ``episodes``."""
+        semantic = self.semantic_map(cache_dir)
+        self.check_against(semantic)
+        for episode in episodes:
+            try:
+                self.endpoints(semantic, episode)
+            except ScenarioError as error:
+                where = f"{self.path}: agent.sample, episode {episode}"
+                raise ScenarioError(f"{where}: {error}") from None
+        return semantic
+
+
+def sample_start_goal(
+    semantic: SemanticMap,
+    rng: np.random.Generator,
+    min_distance_m: float,
+    max_distance_m: float,
+    clearance_m: float = 0.3,
+    attempts: int = 2000,
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """A start and a goal on sidewalk cells with ``clearance_m`` of sidewalk around them."""
+    sidewalk = semantic.labels == Label.SIDEWALK
+    radius_cells = max(int(math.ceil(clearance_m / semantic.resolution_m)), 0)
+    if radius_cells:
+        sidewalk = ndimage.binary_erosion(sidewalk, iterations=radius_cells)
+    rows, cols = np.nonzero(sidewalk)
+    if len(rows) < 2:
+        raise ScenarioError("the map has no sidewalk wide enough to place the agent on")
+    x, y = semantic.cell_centre(rows, cols)
+    for _ in range(attempts):
+        start = int(rng.integers(len(x)))
+        distance = np.hypot(x - x[start], y - y[start])
+        choices = np.nonzero((distance >= min_distance_m) & (distance <= max_distance_m))[0]
+        if len(choices):
+            goal = int(choices[rng.integers(len(choices))])
+            return (float(x[start]), float(y[start])), (float(x[goal]), float(y[goal]))
+    raise ScenarioError(
+        f"no two sidewalk points {min_distance_m:g}-{max_distance_m:g} m apart were found"
+    )
