@@ -187,16 +187,16 @@ def read_table(
     derived: Mapping[str, Any] | None = None,
     defaults: Mapping[str, Any] | None = None,
     given: Mapping[str, Any] | None = None,
-    children: tuple[str, ...] = (),
+    also: tuple[str, ...] = (),
 ) -> Any:
     """The dataclass ``spec`` names, from its table ``data``.
 
     ``derived``: the values of the fields other tables set; ``defaults``: defaults that
     depend on other keys; ``given``: values of keys the caller has read itself (a file's
-    contents); ``children``: names of sub-tables ``data`` may hold (read by the caller).
-    ``spec.extra_keys`` are accepted here, and read by the caller too.
+    contents); ``also``: further keys (of ``spec.extra_keys``) or sub-tables ``data`` may
+    hold, which the caller reads.
     """
-    check_keys(site, data, (*spec.keys, *spec.extra_keys, *children))
+    check_keys(site, data, (*spec.keys, *also))
     values = {**spec.defaults, **(defaults or {}), **(given or {})}
     for key in spec.keys:
         if given and key in given:

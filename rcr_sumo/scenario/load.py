@@ -178,7 +178,8 @@ def _read_traffic(site: Site, table: Mapping[str, Any], seed: int) -> TrafficSpe
     if kind not in TRAFFIC_KINDS:
         raise site.bad_value("kind", kind, f"one of {', '.join(TRAFFIC_KINDS)}")
     if kind == "random":
-        return TrafficSpec(random=read_table(site, table, TRAFFIC, defaults={"seed": seed}))
+        random = read_table(site, table, TRAFFIC, defaults={"seed": seed}, also=("kind",))
+        return TrafficSpec(random=random)
     key = {"routes": "route_files", "sumocfg": "sumocfg", "none": None}[kind]
     check_keys(site, table, ("kind", key) if key else ("kind",))
     if key is None:
@@ -203,7 +204,7 @@ def _existing_file(site: Site, key: str, name: str) -> Path:
 
 
 def _read_agent(site: Site, table: Mapping[str, Any]):
-    agent = read_table(site, table, AGENT, children=("sample",))
+    agent = read_table(site, table, AGENT, also=("sample",))
     start, goal = agent.start_xy_m, agent.goal_xy_m
     if "sample" not in table:
         if start is None or goal is None:
@@ -235,7 +236,9 @@ def _read_relaxation(
         given["manhattan_angle_deg"] = _manhattan_angle_deg(site, table["manhattan_axes"], net)
     weight = None if "grass_over_crosswalk_m" in table else RELAXATION.default("weight")
     defaults = {"seed": seed, "weight": weight}
-    return read_table(site, table, RELAXATION, defaults=defaults, given=given)
+    return read_table(
+        site, table, RELAXATION, defaults=defaults, given=given, also=("manhattan_axes",)
+    )
 
 
 def _commonsense(site: Site, value: Any):
