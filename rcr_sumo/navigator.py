@@ -84,8 +84,8 @@ class NavigatorConfig:
     cost_map: CostMapConfig = CostMapConfig()
     regions: RegionConfig = RegionConfig()
     sensor: SensorConfig = SensorConfig()
-    goal_tolerance_m: float = 0.75
-    min_replan_interval_s: float = 1.0
+    goal_tolerance_m: float = 0.75  # the goal is reached this close to the path's end
+    min_replan_interval_s: float = 1.0  # contradictions farther off replan at most this often
     urgent_change_distance_m: float = 5.0  # contradictions this close replan at once
     far_change_distance_m: float = 15.0  # contradictions further off ...
     far_replan_interval_s: float = 3.0  # ... replan this long after the last plan

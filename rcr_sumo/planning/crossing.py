@@ -68,7 +68,7 @@ LabelLookup = Callable[[np.ndarray, np.ndarray], np.ndarray]
 class CrossingConfig:
     """When the agent may enter a road or crosswalk; ``enabled=False`` turns the guard off."""
 
-    enabled: bool = True
+    enabled: bool = True  # false: the agent enters roads and crosswalks unguarded
     min_gap_s: float = 2.0  # vehicles must miss the crossing by this long beyond its end
     clearance_m: float = 1.0  # ...and stay this far from the agent's line across
     # the pace the crossing time is reckoned at: below the DWA's top speed, which turns
@@ -87,11 +87,11 @@ class CrossingConfig:
     # ``hold_search_m`` further back: a path running along the kerb would otherwise hold the
     # agent beside the crosswalk, where cars crossing it passed within a car's half width.
     kerb_clearance_m: float = 1.5
-    hold_search_m: float = 6.0
+    hold_search_m: float = 6.0  # (see kerb_clearance_m)
     # Any vehicle moving faster than this within this distance of the line and closing in on
     # it makes the agent wait, wherever it heads (it may turn into the crossing).
     moving_vehicle_mps: float = 0.5
-    moving_vehicle_margin_m: float = 8.0
+    moving_vehicle_margin_m: float = 8.0  # (see moving_vehicle_mps)
     vehicle_range_m: float = 50.0  # vehicles this close are considered (<= SUMO's subscription)
     sample_step_m: float = 0.25  # the path is read at this spacing (half a 0.5 m cell)
     # a vehicle's route is its lanes' centre line: its body, cutting a turn or off centre in
@@ -108,8 +108,8 @@ class CrossingConfig:
     # a vehicle that could stop in comfort then, after this reaction and this far short of
     # it, is no conflict. False: every vehicle that can be there in time is one.
     vehicles_yield: bool = True
-    yield_reaction_s: float = 0.5
-    yield_margin_m: float = 2.0
+    yield_reaction_s: float = 0.5  # (see vehicles_yield)
+    yield_margin_m: float = 2.0  # (see vehicles_yield)
     prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
 
     @property

@@ -35,26 +35,26 @@ from rcr_sumo.planning.global_path import Corridor
 class DwaConfig:
     """Robot limits and the DWA's sampling and weights."""
 
-    max_speed_mps: float = 1.4
+    max_speed_mps: float = 1.4  # the robot's limits: speed ...
     min_speed_mps: float = 0.0  # no reversing on a sidewalk
-    max_accel_mps2: float = 1.0
-    max_yaw_rate_radps: float = 1.5
-    max_yaw_accel_radps2: float = 3.0
+    max_accel_mps2: float = 1.0  # ... acceleration ...
+    max_yaw_rate_radps: float = 1.5  # ... turn rate ...
+    max_yaw_accel_radps2: float = 3.0  # ... and its change
     dt_s: float = 0.1
-    predict_time_s: float = 2.0
-    robot_radius_m: float = 0.3
-    speed_samples: int = 9
-    yaw_rate_samples: int = 21
-    lookahead_m: float = 3.0
+    predict_time_s: float = 2.0  # each sampled command is rolled out this long
+    robot_radius_m: float = 0.3  # the robot is a disc (its footprint everywhere)
+    speed_samples: int = 9  # commands sampled across the dynamic window: speeds ...
+    yaw_rate_samples: int = 21  # ... times turn rates
+    lookahead_m: float = 3.0  # the target: this far along the path ahead
     safety_margin_m: float = 0.1  # rollouts passing a moving obstacle closer are inadmissible
     obstacle_influence_m: float = 1.5  # clearance below which closeness starts to cost
     obstacle_range_m: float = 15.0  # moving obstacles farther away are ignored
-    weight_target: float = 1.0
+    weight_target: float = 1.0  # the score's weights: distance to the target ...
     weight_heading: float = 0.05  # per pi rad of final heading away from the target
-    weight_path: float = 0.2
-    weight_speed: float = 0.6
-    weight_inflation: float = 0.3
-    weight_obstacle: float = 1.5
+    weight_path: float = 0.2  # ... the rollout's end off the path
+    weight_speed: float = 0.6  # ... slowness (less near the path's end)
+    weight_inflation: float = 0.3  # ... the cost map near the corridor's edges
+    weight_obstacle: float = 1.5  # ... and closeness to moving obstacles
 
     def __post_init__(self) -> None:
         require_positive(

@@ -38,12 +38,14 @@ class RelaxationConfig:
     than this many metres farther from the goal"); see :meth:`weight_for_map`.
     """
 
-    method: str = "reactive"
-    threshold_m: float = DEFAULT_THRESHOLD_M
-    weight: float | None = PAPER_WEIGHT
+    method: str = "reactive"  # one of METHODS (the module docstring)
+    threshold_m: float = DEFAULT_THRESHOLD_M  # Eq. 2's trigger threshold
+    weight: float | None = PAPER_WEIGHT  # Eq. 5's w
+    # instead of weight: w such that grass beats a crosswalk that is this much farther
     grass_over_crosswalk_m: float | None = None
+    # Eq. 4's scores: the paper's, or from ConceptNet Numberbatch word vectors (a file)
     commonsense: CommonsenseSource = field(default_factory=PaperScores)
-    seed: int = 0  # for ``random``
+    seed: int = 0  # for the random method
     max_relaxations: int = 50  # a bound, so a policy that relaxes uselessly still ends
     # The Manhattan distances (the trigger's d_min, Eq. 3's d_constraint) are measured
     # along axes turned this far from the map's x/y. 0 is the paper's reading (CARLA's towns

@@ -78,7 +78,7 @@ class AgentTable:
     # in the net's x/y metres; not in a building, not off the map, on ground the task
     # allows (a start is never relaxed)
     start_xy_m: tuple[float, float] | None = None
-    goal_xy_m: tuple[float, float] | None = None
+    goal_xy_m: tuple[float, float] | None = None  # (the same)
 
     def __post_init__(self) -> None:
         for name in ("start_xy_m", "goal_xy_m"):
@@ -91,9 +91,9 @@ class AgentTable:
 class EndpointSampling:
     """Start and goal drawn on sidewalks by (seed, episode number), this far apart."""
 
-    seed: int = 0
-    min_distance_m: float = 50.0
-    max_distance_m: float = 300.0
+    seed: int = 0  # with the episode number: the same pair for the same episode
+    min_distance_m: float = 50.0  # start and goal lie this far apart (a straight line) ...
+    max_distance_m: float = 300.0  # ... up to this far
 
     def __post_init__(self) -> None:
         require_integer(self, "seed")
@@ -107,7 +107,7 @@ class EndpointSampling:
 class TaskTable:
     """The LTL task: it must mention ``goal``; other names, see "Task propositions"."""
 
-    formula: str = SIDEWALKS_ONLY
+    formula: str = SIDEWALKS_ONLY  # must mention goal
     propositions: tuple[str, ...] = ()  # names the formula may use beyond the built-in ones
 
     def __post_init__(self) -> None:

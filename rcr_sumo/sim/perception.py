@@ -24,7 +24,7 @@ from rcr_sumo.sim.interface import Pose
 
 @dataclass(frozen=True)
 class SensorConfig:
-    range_m: float = 20.0
+    range_m: float = 20.0  # ground this close to the agent is seen
     full: bool = False  # reveal the whole map at the first observation
     line_of_sight: bool = False  # buildings hide what is behind them
 

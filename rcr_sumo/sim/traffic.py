@@ -31,16 +31,16 @@ from rcr_sumo.sumo_tools import run_program, tool_script
 class TrafficConfig:
     """randomTrips' knobs: one vehicle every ``period_s`` from ``begin_s`` to ``end_s``."""
 
-    seed: int = 0
-    period_s: float = 1.0
-    begin_s: float = 0.0
-    end_s: float = 3600.0
-    vehicle_class: str = "passenger"
+    seed: int = 0  # randomTrips --seed: the same seed, the same vehicles
+    period_s: float = 1.0  # one vehicle every period_s on average (randomTrips -p)
+    begin_s: float = 0.0  # first departure
+    end_s: float = 3600.0  # last departure
+    vehicle_class: str = "passenger"  # the vehicles' SUMO class
     # prefer trips starting/ending at the net's fringe (randomTrips --fringe-factor)
     fringe_factor: float = 1.0
     # trips shorter than this are dropped (randomTrips --min-distance)
     min_distance_m: float = 0.0
-    extra_args: tuple[str, ...] = ()
+    extra_args: tuple[str, ...] = ()  # more randomTrips options, after rcr-sumo's own
 
     def __post_init__(self) -> None:
         require_integer(self, "seed")
