@@ -59,11 +59,21 @@ def test_a_good_scenario_loads_with_defaults(tmp_path):
     assert scenario.relaxation.weight == pytest.approx(3.887)
 
 
+def _into(table: str, line: str) -> tuple[str, str]:
+    """A change of GOOD: ``line`` added to its ``[table]``."""
+    return f"[{table}]", f"[{table}]\n{line}"
+
+
+def _before(table: str, text: str) -> tuple[str, str]:
+    """A change of GOOD: ``text`` (another table) put before its ``[table]``."""
+    return f"[{table}]", f"{text}\n[{table}]"
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        (("[sensor]", "[sensor]\nrange = 3"), r"sensor\.range: unknown key; did you mean range_m"),
-        (("[agent]", "[agnet]\n[agent]"), r"agnet: unknown table; did you mean agent\?"),
+        (_into("sensor", "range = 3"), r"sensor\.range: unknown key; did you mean range_m"),
+        (_before("agent", "[agnet]"), r"agnet: unknown table; did you mean agent\?"),
         (("seed = 3", 'seed = "three"'), r"scenario\.seed = \"three\": must be an integer$"),
         (("seed = 3", "seed = 3.0"), r"scenario\.seed = 3\.0: must be an integer$"),
         (("time_limit_s = 120", "time_limit_s = -5"), r"time_limit_s = -5: must be a positive"),
@@ -77,50 +87,50 @@ def test_a_good_scenario_loads_with_defaults(tmp_path):
         ),
         (("goal_xy_m = [90.0, 10.0]", ""), r"agent needs start_xy_m and goal_xy_m"),
         (("max_speed_mps = 1.2", "max_speed_mps = 0"), r"max_speed_mps = 0: must be a positive"),
-        (("[relaxation]", '[task]\nformula = "F goal & G !road)"\n[relaxation]'), r"task\.formula"),
-        (("[relaxation]", '[task]\nformula = "G !road"\n[relaxation]'), r"mentions .*'goal'"),
-        (("[relaxation]", '[relaxation]\ncommonsense = "nope.txt"'), r"relaxation\.commonsense"),
+        (_before("relaxation", '[task]\nformula = "F goal & G !road)"'), r"task\.formula"),
+        (_before("relaxation", '[task]\nformula = "G !road"'), r"mentions .*'goal'"),
+        (_into("relaxation", 'commonsense = "nope.txt"'), r"relaxation\.commonsense"),
         (
-            ("[relaxation]", '[relaxation]\nmanhattan_axes = "diagonal"'),
+            _into("relaxation", 'manhattan_axes = "diagonal"'),
             r"relaxation\.manhattan_axes = \"diagonal\": must be one of map, streets or an angle",
         ),
-        (("[relaxation]", "[relaxation]\nmanhattan_axes = true"), r"manhattan_axes = true: must"),
-        (("[relaxation]", "[relaxation]\nmanhattan_axes = inf"), r"manhattan_axes = inf: must"),
+        (_into("relaxation", "manhattan_axes = true"), r"manhattan_axes = true: must"),
+        (_into("relaxation", "manhattan_axes = inf"), r"manhattan_axes = inf: must"),
         (
-            ("[relaxation]", "[relaxation]\nmanhattan_axes = 20\nmanhattan_angle_deg = 20"),
+            _into("relaxation", "manhattan_axes = 20\nmanhattan_angle_deg = 20"),
             r"manhattan_axes: give it or manhattan_angle_deg, not both",
         ),
         # every key of the table is known: the error lists them
-        (("[robot]", "[robot]\nfoo = 1"), r"robot\.foo: unknown key; known: max_speed_mps, "),
-        (("[robot]", "[robot]\nspeed_samples = 2.5"), r"speed_samples = 2\.5: must be an integer"),
-        (("[robot]", "[robot]\npredict_time_s = 0.05"), r"predict_time_s = 0\.05: must be at lea"),
+        (_into("robot", "foo = 1"), r"robot\.foo: unknown key; known: max_speed_mps, "),
+        (_into("robot", "speed_samples = 2.5"), r"speed_samples = 2\.5: must be an integer"),
+        (_into("robot", "predict_time_s = 0.05"), r"predict_time_s = 0\.05: must be at lea"),
         (("start_xy_m = [10.0, 10.0]", "start_xy_m = [nan, 10.0]"), r"two finite numbers"),
         # a misspelt or invented proposition is true nowhere: G !raod forbade nothing
         (
-            ("[relaxation]", '[task]\nformula = "F goal & G(!raod & !lava)"\n[relaxation]'),
+            _before("relaxation", '[task]\nformula = "F goal & G(!raod & !lava)"'),
             r"task\.formula = .*: must be a formula of known propositions, not 'lava', 'raod': "
             r"the classes unknown, sidewalk, crosswalk, road, grass, building, .*task\.propositio",
         ),
         (
-            ("[relaxation]", '[task]\npropositions = ["F lava"]\n[relaxation]'),
+            _before("relaxation", '[task]\npropositions = ["F lava"]'),
             r"task\.propositions = \[\"F lava\"\]: must be a list of proposition names",
         ),
         (
-            ("[relaxation]", "[task]\npropositions = [1]\n[relaxation]"),
+            _before("relaxation", "[task]\npropositions = [1]"),
             r"task\.propositions = \[1\]: must be a list of strings",
         ),
         # vehicles are asked for within SUMO's range only (else the world refuses mid-run)
         (
-            ("[robot]", "[crossing]\nvehicle_range_m = 80\n[robot]"),
+            _before("robot", "[crossing]\nvehicle_range_m = 80"),
             r"crossing\.vehicle_range_m = 80\.0: must be at most sumo\.subscription_range_m",
         ),
         (
-            ("[robot]", "[sumo]\nsubscription_range_m = 25\nlane_change_hold_m = 0\n[robot]"),
+            _before("robot", "[sumo]\nsubscription_range_m = 25\nlane_change_hold_m = 0"),
             r"sumo\.subscription_range_m = 25\.0: must be at least 30",
         ),
-        (("[robot]", "[sumo]\nlane_change_hold_m = 70\n[robot]"), r"within 0 and subscription_r"),
-        (("[robot]", "[robot]\n[robot.extra]"), r"robot\.extra: unknown key"),
-        (("[sensor]", "[agent.sample]\nseed = 1\n[sensor]"), r"agent.sample, not both"),
+        (_before("robot", "[sumo]\nlane_change_hold_m = 70"), r"within 0 and subscription_r"),
+        (_into("robot", "[robot.extra]"), r"robot\.extra: unknown key"),
+        (_before("sensor", "[agent.sample]\nseed = 1"), r"agent.sample, not both"),
     ],
 )
 def test_mistakes_name_the_file_and_key(tmp_path, change, message):

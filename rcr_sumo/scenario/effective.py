@@ -13,51 +13,46 @@ from typing import Any
 from rcr_sumo import __version__
 from rcr_sumo.errors import RcrError
 from rcr_sumo.maps.nets import NetFiles, resolve_net
+from rcr_sumo.scenario import tables
 from rcr_sumo.scenario.forms import table_values
 from rcr_sumo.scenario.model import Scenario, TrafficSpec
-from rcr_sumo.scenario.tables import (
-    AGENT,
-    COST_MAP,
-    CROSSING,
-    NAVIGATOR,
-    REGIONS,
-    RELAXATION,
-    ROBOT,
-    SAFETY,
-    SAMPLE,
-    SCENARIO,
-    SCENARIO_FORMAT,
-    SENSOR,
-    SUMO,
-    TASK,
-    TRAFFIC,
-    AgentTable,
-    ScenarioTable,
-    TaskTable,
-)
 from rcr_sumo.scenario.toml_text import dumps
 
 
 def effective_config(scenario: Scenario) -> dict[str, Any]:
     """Every table of the scenario with every key's value (a TOML document as a dict)."""
+    configs = table_configs(scenario)
+    document: dict[str, Any] = {}
+    for spec in tables.TABLES:
+        parent, _, name = spec.name.rpartition(".")
+        into = document[parent] if parent else document
+        config = configs[spec.name]
+        into[name] = {} if config is None else table_values(spec, config)
+    document["traffic"] = {**_traffic_kind(scenario.traffic), **document["traffic"]}
+    if scenario.sampling is None:
+        del document["agent"]["sample"]
+    return document
+
+
+def table_configs(scenario: Scenario) -> dict[str, Any]:
+    """The configuration each table of :data:`~rcr_sumo.scenario.tables.TABLES` built in
+    ``scenario``, by the table's name (None: no such table, no traffic of that kind)."""
     navigator = scenario.navigator
-    agent = table_values(AGENT, AgentTable(scenario.start_xy_m, scenario.goal_xy_m))
-    if scenario.sampling is not None:
-        agent["sample"] = table_values(SAMPLE, scenario.sampling)
     return {
-        "scenario": table_values(SCENARIO, _head(scenario)),
-        "traffic": _traffic(scenario.traffic),
-        "agent": agent,
-        "sensor": table_values(SENSOR, navigator.sensor),
-        "robot": table_values(ROBOT, navigator.dwa),
-        "task": table_values(TASK, TaskTable(scenario.task, scenario.propositions)),
-        "relaxation": table_values(RELAXATION, scenario.relaxation),
-        "navigator": table_values(NAVIGATOR, navigator),
-        "cost_map": table_values(COST_MAP, navigator.cost_map),
-        "regions": table_values(REGIONS, navigator.regions),
-        "crossing": table_values(CROSSING, navigator.crossing),
-        "sumo": table_values(SUMO, scenario.sumo),
-        "safety": table_values(SAFETY, scenario.safety),
+        "scenario": _head(scenario),
+        "traffic": scenario.traffic.random,
+        "agent": tables.AgentTable(scenario.start_xy_m, scenario.goal_xy_m),
+        "agent.sample": scenario.sampling,
+        "sensor": navigator.sensor,
+        "robot": navigator.dwa,
+        "task": tables.TaskTable(scenario.task, scenario.propositions),
+        "relaxation": scenario.relaxation,
+        "navigator": navigator,
+        "cost_map": navigator.cost_map,
+        "regions": navigator.regions,
+        "crossing": navigator.crossing,
+        "sumo": scenario.sumo,
+        "safety": scenario.safety,
     }
 
 
@@ -71,11 +66,11 @@ def config_toml(scenario: Scenario) -> str:
     return dumps(effective_config(scenario), comment)
 
 
-def _head(scenario: Scenario) -> ScenarioTable:
-    return ScenarioTable(
+def _head(scenario: Scenario) -> tables.ScenarioTable:
+    return tables.ScenarioTable(
         name=scenario.name,
         net=_net_spec(scenario.net),
-        format=SCENARIO_FORMAT,
+        format=tables.SCENARIO_FORMAT,
         resolution_m=scenario.resolution_m,
         seed=scenario.seed,
         time_limit_s=scenario.time_limit_s,
@@ -95,10 +90,11 @@ def _net_spec(net: NetFiles) -> str:
     return str(net.net_path)
 
 
-def _traffic(traffic: TrafficSpec) -> dict[str, Any]:
-    if traffic.random is not None:
-        return {"kind": "random", **table_values(TRAFFIC, traffic.random)}
+def _traffic_kind(traffic: TrafficSpec) -> dict[str, Any]:
+    """The traffic table's keys that are no field of the random traffic's configuration."""
     files = traffic.files
+    if traffic.random is not None:
+        return {"kind": "random"}
     if files is None:
         return {"kind": "none"}
     if files.sumocfg is not None:

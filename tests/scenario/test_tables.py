@@ -16,6 +16,7 @@ import tomllib
 from rcr_sumo.cli import EXIT_USER_ERROR, main
 from rcr_sumo.errors import ScenarioError
 from rcr_sumo.scenario import TABLES, effective_config, load_scenario
+from rcr_sumo.scenario.effective import table_configs
 from rcr_sumo.scenario.forms import BOOLEAN, INTEGER, NUMBER, POINT, STRING, STRINGS
 from rcr_sumo.scenario.tables import SAMPLE
 from rcr_sumo.scenario.toml_text import dumps, toml_value
@@ -146,20 +147,7 @@ def test_the_files_of_a_traffic_kind_are_checked(tmp_path, capsys):
 
 def _config_of(scenario, spec):
     """The dataclass ``spec``'s table built in ``scenario``."""
-    navigator = scenario.navigator
-    return {
-        "sensor": navigator.sensor,
-        "robot": navigator.dwa,
-        "relaxation": scenario.relaxation,
-        "navigator": navigator,
-        "cost_map": navigator.cost_map,
-        "regions": navigator.regions,
-        "crossing": navigator.crossing,
-        "sumo": scenario.sumo,
-        "safety": scenario.safety,
-        "traffic": scenario.traffic.random,
-        "agent.sample": scenario.sampling,
-    }.get(spec.name)
+    return table_configs(scenario)[spec.name]
 
 
 def _other_values(value) -> list:
