@@ -38,7 +38,7 @@ class RelaxationConfig:
     than this many metres farther from the goal"); see :meth:`weight_for_map`.
     """
 
-    method: str = "reactive"  # one of METHODS (the module docstring)
+    method: str = "reactive"  # one of METHODS (rcr_sumo/relaxation/methods.py)
     threshold_m: float = DEFAULT_THRESHOLD_M  # Eq. 2's trigger threshold
     weight: float | None = PAPER_WEIGHT  # Eq. 5's w
     # instead of weight: w such that grass beats a crosswalk that is this much farther

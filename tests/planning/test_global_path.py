@@ -150,5 +150,5 @@ def test_the_priced_length_counts_each_unseen_metre_at_its_cost():
 
 
 def test_unseen_cost_below_one_is_refused():
-    with pytest.raises(PlanningError):
+    with pytest.raises(ConfigError, match="unseen_cost = 0.5: must be a number >= 1"):
         CostMapConfig(unseen_cost=0.5)
