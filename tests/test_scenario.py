@@ -53,8 +53,9 @@ def test_a_good_scenario_loads_with_defaults(tmp_path):
     assert scenario.traffic.kind == "random" and scenario.traffic.random.period_s == 4.0
     assert scenario.traffic.random.seed == 3  # the scenario's seed unless traffic has its own
     assert scenario.task == SIDEWALKS_ONLY
-    assert scenario.robot.max_speed_mps == 1.2 and scenario.robot.dt_s == 0.1
-    assert scenario.sensor.range_m == 25.0
+    robot, sensor = scenario.navigator.dwa, scenario.navigator.sensor  # [robot], [sensor]
+    assert robot.max_speed_mps == 1.2 and robot.dt_s == 0.1
+    assert sensor.range_m == 25.0
     assert scenario.relaxation.method == "reactive"
     assert scenario.relaxation.weight == pytest.approx(3.887)
 

@@ -22,10 +22,8 @@ from rcr_sumo.maps.nets import NetFiles
 from rcr_sumo.maps.rasterise import cached_semantic_map
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigatorConfig
-from rcr_sumo.planning.dwa import DwaConfig
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.scenario.tables import EndpointSampling
-from rcr_sumo.sim.perception import SensorConfig
 from rcr_sumo.sim.safety import SafetyConfig
 from rcr_sumo.sim.sumo_bridge import SumoConfig
 from rcr_sumo.sim.traffic import TrafficConfig, TrafficFiles
@@ -69,14 +67,6 @@ class Scenario:
     propositions: tuple[str, ...] = ()  # the task's declared propositions
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)  # the file as read
 
-    @property
-    def robot(self) -> DwaConfig:
-        return self.navigator.dwa
-
-    @property
-    def sensor(self) -> SensorConfig:
-        return self.navigator.sensor
-
     def overridden(self, method: str | None = None, output_dir: Path | None = None) -> Scenario:
         """This scenario with the command line's overrides: a relaxation method, an output
         folder (None: keep the file's)."""
@@ -97,7 +87,7 @@ class Scenario:
             rng,
             self.sampling.min_distance_m,
             self.sampling.max_distance_m,
-            clearance_m=self.robot.robot_radius_m,
+            clearance_m=self.navigator.dwa.robot_radius_m,
         )
 
     def check_against(self, semantic: SemanticMap) -> None:

@@ -48,7 +48,7 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
     config = SumoConfig(
         step_length_s=scenario.step_length_s,
         seed=scenario.seed,
-        agent_radius_m=scenario.robot.robot_radius_m,
+        agent_radius_m=scenario.navigator.dwa.robot_radius_m,
     )
     # the first pose is where the agent was added; each step then takes the next one
     world = _Replay(
