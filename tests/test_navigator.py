@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from rcr_sumo.errors import PlanningError
+from rcr_sumo.errors import ConfigError
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
@@ -374,7 +374,7 @@ def test_a_task_revised_between_plans_is_planned_for_at_once():
 
 
 def test_bad_trigger_interval_is_refused():
-    with pytest.raises(PlanningError):
+    with pytest.raises(ConfigError, match=r"NavigatorConfig\.trigger_check_interval_s = 0\.0"):
         NavigatorConfig(trigger_check_interval_s=0.0)
 
 
@@ -496,7 +496,8 @@ def test_on_the_crosswalk_the_agent_steps_back_from_a_car_that_cannot_stop():
     # it turned on the spot, in the near lane, and never reached the car's lane before the
     # car had passed; then it crossed
     passed_s = 8.9 + (120.0 - 26.0) / 20.0
-    before_passed = [p for p, r in zip(world.trace[1:], steps, strict=True) if r[0].time_s < passed_s]
+    trace = zip(world.trace[1:], steps, strict=True)
+    before_passed = [pose for pose, (report, _, _) in trace if report.time_s < passed_s]
     assert all(p.y_m < 21.0 - 0.3 for p in before_passed)
     assert steps[-1][0].status is NavigationStatus.REACHED
     assert world.collisions == []
