@@ -185,6 +185,19 @@ def _turn_to_walk(state: RobotState, path_xy: np.ndarray, dwa: DwaConfig) -> Dwa
     return turn_on_the_spot(state, heading, dwa)
 
 
+class Odometer:
+    """How far the agent has walked: the sum of its moves from step to step."""
+
+    def __init__(self) -> None:
+        self.walked_m = 0.0
+        self._last_xy: tuple[float, float] | None = None
+
+    def at(self, x_m: float, y_m: float) -> None:
+        if self._last_xy is not None:
+            self.walked_m += math.hypot(x_m - self._last_xy[0], y_m - self._last_xy[1])
+        self._last_xy = (x_m, y_m)
+
+
 def _circles(obstacles) -> list[Circle]:
     """The obstacles as the DWA sees them: moving circles covering each."""
     return [
@@ -231,6 +244,7 @@ class Navigator:
         self._planner = Planner(
             agent_map, self.goal_xy_m, config.regions, config.cost_map, standing, self._tracker
         )
+        self._odometer = Odometer()
         self._guard = CrossingGuard(world, agent_map, config.crossing, config.dwa)
         self._reason = ""  # why the plan failed or the task broke ("" while running)
         self.replans = 0
@@ -296,6 +310,7 @@ class Navigator:
     def step(self) -> StepReport:
         """One control step: perceive, track the task, replan if needed, command, advance."""
         pose = self.world.agent_pose()
+        self._odometer.at(pose.x_m, pose.y_m)
         observation = self.sensor.observe(pose)
         self._note_map_change(observation, pose)
         replanned = False
@@ -393,6 +408,7 @@ class Navigator:
             (pose.x_m, pose.y_m),
             self.goal_xy_m,
             self.world.time_s,
+            self._odometer.walked_m,
         )
 
     def _fail(self, status: NavigationStatus, reason: str) -> None:

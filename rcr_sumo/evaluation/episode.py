@@ -163,8 +163,11 @@ def run_episode(
     instances = cached_instances(scenario.net, semantic, cache_dir)
     start_xy, goal_xy = scenario.endpoints(semantic, request.episode)
     traffic = prepare_traffic(scenario, cache_dir)
-    policy = RelaxationPolicy(relaxation, parse(scenario.task), max(semantic.size_m))
     config, sumo = scenario.navigator, scenario.sumo
+    # the policy's trial plans are planned as the navigator plans (its robot, its prices)
+    policy = RelaxationPolicy(
+        relaxation, parse(scenario.task), max(semantic.size_m), config.cost_map
+    )
     start = Pose(*start_xy, math.atan2(goal_xy[1] - start_xy[1], goal_xy[0] - start_xy[0]))
     meta = {
         "episode_id": ident,

@@ -54,7 +54,9 @@ class Planner:
         """Rebuild regions and TS from the agent's map, search the product, find the path."""
         tracker = self.tracker
         self.standing.clear()  # standing obstacles are stamped afresh after a full replan
-        self.ts = ts = build_transition_system(self.regions.regrow(), self.goal_xy_m)
+        self.ts = ts = build_transition_system(
+            self.regions.regrow(), self.goal_xy_m, unseen_cost=self.cost_map.unseen_cost
+        )
         try:
             start = ts.region_at(xy_m[0], xy_m[1], self.cost_map.start_snap_m)
         except PlanningError as error:

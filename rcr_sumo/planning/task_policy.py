@@ -28,6 +28,7 @@ class PlanContext:
     agent_xy_m: tuple[float, float]
     goal_xy_m: tuple[float, float] | None
     time_s: float
+    walked_m: float = 0.0  # how far the agent has walked since the episode began
 
 
 class TaskPolicy(Protocol):

@@ -29,6 +29,9 @@ METHODS = tuple(METHOD_CLASSES)  # what each one does: rcr_sumo.relaxation.metho
 DEFAULT_THRESHOLD_M = 10.0
 
 
+TRIGGERS = ("paper", "budget")
+
+
 @dataclass(frozen=True)
 class RelaxationConfig:
     """The relaxation method of an episode.
@@ -54,9 +57,14 @@ class RelaxationConfig:
     # the map's axes instead, a walk straight down a street turned by 20 degrees counts
     # 1.28 times its length, so the trigger lets a sidewalk detour grow that much longer.
     manhattan_angle_deg: float = 0.0
+    # Eq. 2's reading: "paper" compares the plan left with the Manhattan distance left;
+    # "budget" also fires when the walk since the last relaxation (or the start) plus the
+    # plan left exceeds what Eq. 2 allowed then (a walk away and back is a detour too)
+    trigger: str = "paper"
 
     def __post_init__(self) -> None:
         require_one_of(self, "method", METHODS)
+        require_one_of(self, "trigger", TRIGGERS)
         require(self, "threshold_m", self.threshold_m >= 0, "a number >= 0")  # inf: never
         for name in ("weight", "grass_over_crosswalk_m"):
             if getattr(self, name) is not None:

@@ -84,6 +84,9 @@ class RelaxationDecision:
     candidate_count: int
     task_before: str
     task_after: str
+    trigger: str = "paper"  # which reading fired: Eq. 2, or the walk's budget
+    walked_m: float = 0.0  # walked since the allowance was set (the budget trigger's input)
+    allowed_m: float = math.inf  # ... and the allowance then
 
     def as_record(self) -> dict:
         """A plain dict for the episode log."""
@@ -93,6 +96,9 @@ class RelaxationDecision:
             "d_robot_m": None if math.isinf(self.d_robot_m) else self.d_robot_m,
             "d_min_m": self.d_min_m,
             "threshold_m": self.threshold_m,
+            "trigger": self.trigger,
+            "walked_m": self.walked_m,
+            "allowed_m": None if math.isinf(self.allowed_m) else self.allowed_m,
             "chosen_region": self.chosen.region,
             "chosen_label": self.chosen.label,
             "candidate_count": self.candidate_count,
@@ -155,6 +161,8 @@ class RelaxationPolicy:
         self._table_of = None  # the region map the candidate table was built for
         self._table: tuple = ()
         self._relaxed_by_label: dict[str, list[str]] = {}
+        # the budget trigger's (walked then [m], allowed [m]): set at the first check
+        self._allowance: tuple[float, float] | None = None
 
     @property
     def weight(self) -> float:
@@ -168,6 +176,14 @@ class RelaxationPolicy:
     def triggered(self, d_robot_m: float, d_min_m: float) -> bool:
         """Eq. 2."""
         return d_robot_m > d_min_m + self.config.threshold_m
+
+    def over_budget(self, d_robot_m: float, walked_m: float) -> bool:
+        """The ``budget`` trigger: the walk since the allowance was set (at the first check
+        and at each relaxation) plus the plan left exceeds what Eq. 2 allowed then."""
+        if self.config.trigger != "budget" or self._allowance is None:
+            return False
+        walked_then_m, allowed_m = self._allowance
+        return walked_m - walked_then_m + d_robot_m > allowed_m
 
     def revise(self, context: PlanContext) -> Formula | None:
         """After a plan: a relaxed task if the method relaxes, Eq. 2 fires and a candidate is
@@ -183,7 +199,10 @@ class RelaxationPolicy:
             return None
         d_robot = planned_distance_m(context)
         d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m, self.config.manhattan_angle_rad)
-        if not self.triggered(d_robot, d_min):
+        if self._allowance is None:
+            self._allowance = (context.walked_m, d_min + self.config.threshold_m)
+        eq2 = self.triggered(d_robot, d_min)
+        if not (eq2 or self.over_budget(d_robot, context.walked_m)):
             return None
         rows = self._frontier(context, self._candidate_rows(context.transition_system.region_map))
         if rows.size == 0:
@@ -192,6 +211,8 @@ class RelaxationPolicy:
         if chosen is None:
             return None
         relaxed_task = self._task_with(chosen)
+        walked_then_m, allowed_m = self._allowance
+        self._allowance = (context.walked_m, d_min + self.config.threshold_m)
         self.relaxed.append(chosen.region)
         self._relaxed_by_label.setdefault(chosen.label, []).append(chosen.region)
         self.decisions.append(
@@ -206,6 +227,9 @@ class RelaxationPolicy:
                 candidate_count=int(rows.size),
                 task_before=str(context.task),
                 task_after=str(relaxed_task),
+                trigger="paper" if eq2 else "budget",
+                walked_m=context.walked_m - walked_then_m,
+                allowed_m=allowed_m,
             )
         )
         return relaxed_task
@@ -238,7 +262,8 @@ class RelaxationPolicy:
                 self.cost_map,
                 through_region=candidate.region,
             )
-            if path is not None and path.found and path.length_m < d_robot_m - self.min_gain_m:
+            found = path is not None and path.found
+            if found and path.priced_length_m < d_robot_m - self.min_gain_m:
                 return candidate
             self._useless[candidate.region] = (x_m, y_m, len(self.relaxed))
         return None
@@ -362,7 +387,8 @@ class RelaxationPolicy:
 
 
 def planned_distance_m(context: PlanContext) -> float:
-    """``d_robot``: the length of the planned path to the goal; inf when there is none."""
+    """``d_robot``: the length of the planned path to the goal, its unseen metres at their
+    price (``CostMapConfig.unseen_cost``; 1: the plain length); inf when there is none."""
     if not context.plan.found or context.path is None or not context.path.found:
         return math.inf
-    return float(context.path.length_m)
+    return float(context.path.priced_length_m)

@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from rcr_sumo.errors import ConfigError, InputError
-from rcr_sumo.ltl import parse
+from rcr_sumo.ltl import parse, to_buchi
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
+from rcr_sumo.planning.global_path import CostMapConfig
+from rcr_sumo.planning.route import plan_route
+from rcr_sumo.planning.task_policy import PlanContext
+from rcr_sumo.regions.growing import grow_regions
+from rcr_sumo.regions.transition_system import build_transition_system
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.relaxation.policies import RelaxationPolicy, constrained_classes
 from rcr_sumo.sim.interface import Pose
@@ -210,3 +216,51 @@ def test_the_trigger_and_the_distance_score_measure_along_the_configured_axes():
         )
     with pytest.raises(ConfigError, match="manhattan_angle_deg = nan: must be a finite"):
         RelaxationConfig(manhattan_angle_deg=math.nan)
+
+
+# --- the budget trigger: a walk that turns out long --------------------------------------
+def _context_over_an_unseen_gap(walked_m: float):
+    """The agent at the start of a street whose road it has seen but for x [46, 50): the
+    sidewalk-only plan crosses there (58 m, within Eq. 2's 52 + 10 m), past the crosswalk
+    at x [40, 44) it may not use."""
+    truth = street(100, CROSSWALK_AHEAD)
+    known = np.ones(truth.shape, bool)
+    rows, cols = np.indices(truth.shape)
+    x_m, y_m = truth.cell_centre(rows, cols)
+    known[(x_m >= 46.0) & (x_m < 50.0) & (y_m >= 18.0) & (y_m < 24.0)] = False
+    labels = np.where(known, truth.labels, Label.UNKNOWN).astype(np.uint8)
+    partial = truth.with_labels(labels, np.where(known, truth.segments, -1))
+    ts = build_transition_system(grow_regions(partial, known=known), goal_xy_m=GOAL_ACROSS)
+    start = ts.region_at(*START)
+    plan, path = plan_route(
+        ts, to_buchi(SIDEWALKS_ONLY), start, START, GOAL_ACROSS, CostMapConfig()
+    )
+    assert plan.found and path.found
+    return PlanContext(SIDEWALKS_ONLY, plan, ts, start, path, START, GOAL_ACROSS, 1.0, walked_m)
+
+
+@pytest.mark.parametrize("trigger", ["paper", "budget"])
+def test_the_budget_trigger_sees_a_walk_grown_long_that_eq2_does_not(trigger):
+    policy = RelaxationPolicy(RelaxationConfig(trigger=trigger), SIDEWALKS_ONLY, 100.0)
+    first = _context_over_an_unseen_gap(walked_m=0.0)
+    d_min = abs(GOAL_ACROSS[0] - START[0]) + abs(GOAL_ACROSS[1] - START[1])
+    assert d_min < first.path.length_m <= d_min + policy.config.threshold_m  # Eq. 2 quiet
+    assert policy.revise(first) is None  # the allowance: d_min + 10 m, from here
+    # 20 m walked (away and back, say) with the same walk left: 20 + 58 m > 62 m
+    later = _context_over_an_unseen_gap(walked_m=20.0)
+    revised = policy.revise(later)
+    if trigger == "paper":
+        assert revised is None and not policy.decisions
+        return
+    (decision,) = policy.decisions
+    assert decision.trigger == "budget" and decision.chosen.label == "crosswalk"
+    assert decision.walked_m == pytest.approx(20.0)
+    assert decision.allowed_m == pytest.approx(d_min + policy.config.threshold_m)
+    assert decision.as_record()["trigger"] == "budget"
+    # the allowance starts again from the relaxation: the same walk left is within it
+    assert policy.over_budget(later.path.length_m, walked_m=20.0) is False
+
+
+def test_an_unknown_trigger_is_refused():
+    with pytest.raises(ConfigError, match="trigger"):
+        RelaxationConfig(trigger="eq3")
