@@ -384,8 +384,12 @@ def box_distance_m(vehicle: MovingObstacle, points_xy_m: np.ndarray) -> float:
 
 
 def _time_to_reach_s(
-    line_xy_m: np.ndarray, route: VehicleRoute, contact_m: float, seen_from_m: float,
-    crosswalk_m: float, config: CrossingConfig,
+    line_xy_m: np.ndarray,
+    route: VehicleRoute,
+    contact_m: float,
+    seen_from_m: float,
+    crosswalk_m: float,
+    config: CrossingConfig,
 ) -> float:
     """When the vehicle sees the agent, at the reckoned pace from ``seen_from_m`` before
     the line: as it reaches the line's point nearest the vehicle's contact point on the
@@ -502,8 +506,13 @@ def decide_crossing(
     horizon_s = crossing_horizon_s(stretch, config)
     routes = routes_for(horizon_s) if routes_for is not None and vehicles else None
     vehicle = vehicle_conflict(
-        stretch.line_xy_m, vehicles, horizon_s, config, routes,
-        stretch.entry_m if config.vehicles_yield else None, stretch.crosswalk_m,
+        stretch.line_xy_m,
+        vehicles,
+        horizon_s,
+        config,
+        routes,
+        stretch.entry_m if config.vehicles_yield else None,
+        stretch.crosswalk_m,
     )
     if vehicle is not None:
         return CrossingDecision(True, VEHICLE_APPROACHING, stretch, vehicle.obstacle_id)
@@ -577,6 +586,12 @@ def watch_crossing(
     vehicle can reach the line ahead before the agent has cleared it at the reckoned pace,
     else the way out that clears sooner (see :class:`CrossingEscape`). The vehicles' yielding
     is judged as at the kerb, with the agent already on the line."""
+    if config.vehicles_yield:
+        # a vehicle standing (held for the agent in its way, or at its light) does not set
+        # off into a person in its way: only moving ones may not stop
+        vehicles = [
+            v for v in vehicles if math.hypot(v.vx_mps, v.vy_mps) > config.moving_vehicle_mps
+        ]
     if not config.enabled or not stretch.on_crossing or not vehicles:
         return None
     ahead_line = stretch.line_xy_m

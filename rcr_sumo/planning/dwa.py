@@ -432,6 +432,11 @@ def turn_on_the_spot(state: RobotState, heading_rad: float, config: DwaConfig) -
     unicycle turning while it walks sweeps an arc forward, which on a road may be into the
     lane it is turning away from."""
     v_lo, _, w_lo, w_hi = dynamic_window(state, config)
-    wanted_radps = math.remainder(heading_rad - state.yaw_rad, math.tau) / config.dt_s
+    left_rad = math.remainder(heading_rad - state.yaw_rad, math.tau)
+    # no faster than it can still stop turning at the heading (else it spins past it)
+    rate = min(
+        config.max_yaw_rate_radps, math.sqrt(2 * config.max_yaw_accel_radps2 * abs(left_rad))
+    )
+    wanted_radps = math.copysign(min(rate, abs(left_rad) / config.dt_s), left_rad)
     yaw_rate = min(max(wanted_radps, w_lo), w_hi)
     return DwaCommand(v_lo, yaw_rate, 0, np.array([[state.x_m, state.y_m]]))

@@ -307,3 +307,10 @@ def test_off_the_crossing_there_is_nothing_to_watch():
         samples, 0.0, math.pi / 2, 1.0, stretch, 0.0, [car], lambda h: {"west": route},
         CONFIG, DWA,
     ) is None
+
+
+def test_a_car_standing_by_the_line_is_held_for_the_agent_not_a_threat():
+    standing = _eastbound(27.0, 0.0, decel_mps2=4.5)  # stopped at the crosswalk's edge
+    assert _watch(19.0, standing) is None
+    # ... unless the simulator's vehicles are not taken to yield
+    assert _watch(19.0, standing, config=replace(CONFIG, vehicles_yield=False)) is not None

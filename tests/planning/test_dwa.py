@@ -18,6 +18,7 @@ from rcr_sumo.planning.dwa import (
     dwa_control,
     lookahead_point,
     moving_obstacle_clearance,
+    turn_on_the_spot,
 )
 from rcr_sumo.planning.global_path import CostMapConfig, build_corridor
 from rcr_sumo.regions.growing import grow_regions
@@ -207,3 +208,20 @@ def test_an_obstacle_s_known_future_replaces_its_velocity_in_the_clearance():
     future = np.column_stack([np.linspace(5.0, 0.0, config.steps), np.zeros(config.steps)])
     coming = Circle(5.0, 0.0, 5.0, 0.0, 0.5, future)
     assert moving_obstacle_clearance(x, y, [coming], config)[0] < 0.0
+
+
+@pytest.mark.parametrize(
+    "yaw_rad, yaw_rate_radps, heading_rad",
+    [(0.0, 0.0, 0.9 * math.pi), (0.0, -1.5, -0.3), (1.0, 1.5, -2.5)],
+)
+def test_turning_on_the_spot_settles_on_the_heading_without_spinning(
+    yaw_rad, yaw_rate_radps, heading_rad
+):
+    config = DwaConfig()
+    state = RobotState(0.0, 0.0, yaw_rad, 0.5, yaw_rate_radps)
+    for _ in range(60):
+        command = turn_on_the_spot(state, heading_rad, config)
+        yaw = state.yaw_rad + command.yaw_rate_radps * config.dt_s
+        state = RobotState(0.0, 0.0, yaw, command.speed_mps, command.yaw_rate_radps)
+    assert abs(math.remainder(state.yaw_rad - heading_rad, math.tau)) < 0.05
+    assert abs(state.yaw_rate_radps) < 0.2 and state.speed_mps == 0.0  # stopped, not spinning
