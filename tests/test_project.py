@@ -33,7 +33,7 @@ FLOORS = {
     "__main__": 9,  # python -m rcr_sumo: the CLI itself
     "commands": 8,
 }
-SUMO_BRIDGE = PACKAGE / "sim" / "sumo_bridge.py"
+SUMO_BRIDGE = PACKAGE / "sim" / "sumo"  # the SUMO bridge: the one package that imports libsumo
 TESTS = REPO_ROOT / "tests"
 
 # Ways a test could reach the ../shared folder next to the developers' checkout, which a
@@ -85,12 +85,14 @@ def test_stages_import_only_lower_stages():
 
 
 def test_only_the_sumo_bridge_imports_libsumo():
-    offenders = [
-        str(path.relative_to(REPO_ROOT))
+    importers = {
+        path
         for path in _modules()
-        if path != SUMO_BRIDGE and {"libsumo", "traci"} & {n.split(".")[0] for n in _imports(path)}
-    ]
+        if {"libsumo", "traci"} & {n.split(".")[0] for n in _imports(path)}
+    }
+    offenders = [str(p.relative_to(REPO_ROOT)) for p in importers if SUMO_BRIDGE not in p.parents]
     assert not offenders
+    assert importers  # the bridge is there, under that name
 
 
 def test_ci_runs_exactly_the_readme_test_command():

@@ -34,7 +34,8 @@ from rcr_sumo.caches import cache_root
 from rcr_sumo.evaluation import episode as episode_module
 from rcr_sumo.evaluation.episode import EpisodeRequest, prepare_traffic, run_episode
 from rcr_sumo.scenario import load_scenario
-from rcr_sumo.sim.sumo_bridge import SumoConfig, run_traffic_only
+from rcr_sumo.sim.sumo.benchmark import run_traffic_only
+from rcr_sumo.sim.sumo.config import SumoConfig
 from rcr_sumo.sim.worker import run_in_worker
 
 

@@ -30,7 +30,7 @@ sys.path.insert(0, str(REPO_ROOT))
 from rcr_sumo.maps.nets import resolve_net  # noqa: E402
 from rcr_sumo.maps.semantic_map import SemanticMap  # noqa: E402
 from rcr_sumo.sim.interface import Pose  # noqa: E402
-from rcr_sumo.sim.traffic import TrafficConfig, random_traffic  # noqa: E402
+from rcr_sumo.sim.sumo.traffic import TrafficConfig, random_traffic  # noqa: E402
 from rcr_sumo.sim.worker import run_in_worker  # noqa: E402
 
 WALK_SPEED_MPS = 1.2
@@ -72,14 +72,15 @@ def bridge_episode(net: str, routes: str, cache: str, seed: int, step_s: float,
                    warmup_s: float, duration_s: float, start: Pose) -> dict:
     """Worker: the agent walking among the traffic; loop wall time and what it saw."""
     from rcr_sumo.sim.safety import SafetyConfig, check_safety
-    from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
-    from rcr_sumo.sim.traffic import TrafficFiles
+    from rcr_sumo.sim.sumo.benchmark import TimedSumoWorld
+    from rcr_sumo.sim.sumo.config import SumoConfig
+    from rcr_sumo.sim.sumo.traffic import TrafficFiles
 
     config = SumoConfig(step_length_s=step_s, seed=seed, warmup_s=warmup_s)
     traffic = TrafficFiles(route_paths=(Path(routes),))
     safety = SafetyConfig(robot_radius_m=config.agent_radius_m)
     started = time.perf_counter()
-    world = SumoWorld(Path(net), traffic, _blank_map(), start, config, cache_dir=cache)
+    world = TimedSumoWorld(Path(net), traffic, _blank_map(), start, config, cache_dir=cache)
     seen, near_misses, collisions, counts, reads_s = 0, 0, 0, [], 0.0
     with world:
         start_s = time.perf_counter() - started
@@ -115,8 +116,9 @@ def bridge_episode(net: str, routes: str, cache: str, seed: int, step_s: float,
 def traffic_alone(net: str, routes: str, cache: str, seed: int, step_s: float,
                   warmup_s: float, duration_s: float) -> dict:
     """Worker: the same traffic stepped by SUMO with no agent."""
-    from rcr_sumo.sim.sumo_bridge import SumoConfig, run_traffic_only
-    from rcr_sumo.sim.traffic import TrafficFiles
+    from rcr_sumo.sim.sumo.benchmark import run_traffic_only
+    from rcr_sumo.sim.sumo.config import SumoConfig
+    from rcr_sumo.sim.sumo.traffic import TrafficFiles
 
     config = SumoConfig(step_length_s=step_s, seed=seed, warmup_s=warmup_s)
     run = run_traffic_only(Path(net), TrafficFiles(route_paths=(Path(routes),)), duration_s,

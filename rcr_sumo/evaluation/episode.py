@@ -37,8 +37,8 @@ from rcr_sumo.regions.growing import split_instances
 from rcr_sumo.relaxation.policies import RelaxationPolicy, constrained_classes
 from rcr_sumo.scenario import VEHICLES_LOGGED_RANGE_M, Scenario, effective_config, load_scenario
 from rcr_sumo.sim.interface import Pose
-from rcr_sumo.sim.sumo_bridge import SumoWorld
-from rcr_sumo.sim.traffic import TrafficFiles, random_traffic
+from rcr_sumo.sim.sumo.traffic import TrafficFiles, random_traffic
+from rcr_sumo.sim.sumo.world import SumoWorld
 from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S, WorkerResult, run_in_worker
 
 VEHICLES_EVERY_STEPS = 2  # vehicles are logged at half the step rate: most of a log's bytes

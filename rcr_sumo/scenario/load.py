@@ -55,8 +55,8 @@ from rcr_sumo.scenario.tables import (
     TRAFFIC_KINDS,
     ScenarioTable,
 )
-from rcr_sumo.sim.sumo_bridge import SumoConfig
-from rcr_sumo.sim.traffic import TrafficFiles
+from rcr_sumo.sim.sumo.config import SumoConfig
+from rcr_sumo.sim.sumo.traffic import TrafficFiles
 
 # The episode logs the vehicles within this range of the agent (rcr_sumo.evaluation):
 # SUMO must report them that far.

@@ -25,8 +25,8 @@ from rcr_sumo.navigator import NavigatorConfig
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.scenario.tables import EndpointSampling
 from rcr_sumo.sim.safety import SafetyConfig
-from rcr_sumo.sim.sumo_bridge import SumoConfig
-from rcr_sumo.sim.traffic import TrafficConfig, TrafficFiles
+from rcr_sumo.sim.sumo.config import SumoConfig
+from rcr_sumo.sim.sumo.traffic import TrafficConfig, TrafficFiles
 
 
 @dataclass(frozen=True)

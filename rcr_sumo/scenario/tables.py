@@ -31,8 +31,8 @@ from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.scenario.forms import Form, TableSpec
 from rcr_sumo.sim.perception import SensorConfig
 from rcr_sumo.sim.safety import SafetyConfig
-from rcr_sumo.sim.sumo_bridge import SumoConfig
-from rcr_sumo.sim.traffic import TrafficConfig
+from rcr_sumo.sim.sumo.config import SumoConfig
+from rcr_sumo.sim.sumo.traffic import TrafficConfig
 
 SCENARIO_FORMAT = 1
 SIDEWALKS_ONLY = "F goal & G(!road & !crosswalk & !grass)"

@@ -19,7 +19,8 @@ from rcr_sumo.evaluation.episode import prepare_traffic
 from rcr_sumo.maps.rasterise import cached_semantic_map
 from rcr_sumo.scenario import load_scenario
 from rcr_sumo.sim.interface import Pose
-from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
+from rcr_sumo.sim.sumo.config import SumoConfig
+from rcr_sumo.sim.sumo.world import SumoWorld
 from rcr_sumo.sim.worker import run_in_worker
 
 pytestmark = pytest.mark.sumo

@@ -136,8 +136,9 @@ NORTHBOUND_FLOW = """<routes>
 def sumo_scene(folder: Path) -> Scene:
     import sumolib
 
-    from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
-    from rcr_sumo.sim.traffic import TrafficFiles
+    from rcr_sumo.sim.sumo.config import SumoConfig
+    from rcr_sumo.sim.sumo.traffic import TrafficFiles
+    from rcr_sumo.sim.sumo.world import SumoWorld
     from rcr_sumo.sumo_tools import run_program
 
     net = folder / "signals.net.xml.gz"

@@ -7,7 +7,7 @@ import re
 import pytest
 
 from rcr_sumo.errors import ConfigError, InputError
-from rcr_sumo.sim.traffic import (
+from rcr_sumo.sim.sumo.traffic import (
     TrafficConfig,
     TrafficFiles,
     random_traffic,

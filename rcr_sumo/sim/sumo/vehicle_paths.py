@@ -1,9 +1,10 @@
 """A vehicle's path ahead from the lanes it will drive: pure geometry, no simulator.
 
-The SUMO bridge reads which lanes a vehicle takes next (its current lane from its position
-on it, then the internal lanes through each junction and the lanes after, as its route
-says); this module joins their centre lines into one polyline from the front bumper on, cut
-as soon as it is long enough, and works out how long a vehicle's light stays red.
+:mod:`rcr_sumo.sim.sumo.vehicle_routes` reads which lanes a vehicle takes next (its current
+lane from its position on it, then the internal lanes through each junction and the lanes
+after, as its route says); this module joins their centre lines into one polyline from the
+front bumper on, cut as soon as it is long enough. (How long its light stays red is
+:mod:`rcr_sumo.sim.sumo.signal_phases`.)
 """
 
 from __future__ import annotations
@@ -48,24 +49,3 @@ def join_shapes(shapes: Iterable[Shape], needed_m: float) -> np.ndarray:
         if length_m >= needed_m:
             break
     return np.array(points, float).reshape(-1, 2)
-
-
-def red_for_s(
-    phases: Sequence[tuple[float, str]], index: int, phase_left_s: float, link_index: int
-) -> float:
-    """How long a signal link stays red (``r``, or red-yellow ``u``: no vehicle may go)
-    from now: the rest of phase ``index`` and the red phases after it (round the cycle at
-    most once); 0 if it is not red now."""
-    if not phases or not 0 <= index < len(phases) or not _red(phases[index][1], link_index):
-        return 0.0
-    total_s = phase_left_s
-    for step in range(1, len(phases)):
-        duration_s, states = phases[(index + step) % len(phases)]
-        if not _red(states, link_index):
-            break
-        total_s += duration_s
-    return total_s
-
-
-def _red(states: str, link_index: int) -> bool:
-    return link_index < len(states) and states[link_index] in "ru"
