@@ -102,9 +102,9 @@ def bridge_episode(net: str, routes: str, cache: str, seed: int, step_s: float,
                 counts.append(world.vehicle_count())
         wall_s = time.perf_counter() - started
         cpu_s = time.process_time() - started_cpu
-        modes = dict(world.keep_route_counts)
+        modes = dict(world.placement.keep_route_counts)
         timings = dict(world.step_timings_s)
-        worst_m = world.max_placement_error_m
+        worst_m = world.placement.max_error_m
     return {
         "wall_s": wall_s, "cpu_s": cpu_s, "start_s": start_s, "reads_s": reads_s, "steps": steps,
         "mean_near": seen / steps, "near_miss_steps": near_misses, "collision_steps": collisions,

@@ -63,8 +63,8 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
             collision_steps += world.safety_report().collision
         return {
             "steps": len(poses) - 1,
-            "modes": dict(world.keep_route_counts),
-            "max_placement_error_m": world.max_placement_error_m,
+            "modes": dict(world.placement.keep_route_counts),
+            "max_placement_error_m": world.placement.max_error_m,
             "collision_steps": collision_steps,
         }
 

@@ -23,15 +23,16 @@ tests/sim/sumo/test_person.py):
 
 SUMO then has the person where the bridge put it: 0 cm over long walks on grid and
 downtown, at most 11 cm (one step of 90 000, at a bend of a road lane's polyline, keepRoute
-6) in random walks on the four shipped nets; :attr:`AgentPerson.max_placement_error_m`
-keeps count. keepRoute 2 and 6 segfaulted on nets with walking areas in the notes' runs
-(none of those random walks crashed); a segfault kills the process, so episodes run in
-worker processes (:mod:`rcr_sumo.sim.worker`).
+6) in random walks on the four shipped nets; :class:`PlacementRecord` keeps count.
+keepRoute 2 and 6 segfaulted on nets with walking areas in the notes' runs (none of those
+random walks crashed); a segfault kills the process, so episodes run in worker processes
+(:mod:`rcr_sumo.sim.worker`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import libsumo
 
@@ -60,6 +61,15 @@ LANE_THREAT_RANGE_M = 30.0
 LANES_AHEAD = 4
 
 
+@dataclass
+class PlacementRecord:
+    """How well SUMO has kept the person where it was put, so far."""
+
+    max_error_m: float = 0.0  # the largest distance of SUMO's person from the agent
+    misses: int = 0  # steps where that distance was over SumoConfig.placement_tolerance_m
+    keep_route_counts: dict[int, int] = field(default_factory=dict)  # moves by keepRoute mode
+
+
 class AgentPerson:
     """The agent's person in SUMO, and how well SUMO keeps it where it is put."""
 
@@ -70,9 +80,7 @@ class AgentPerson:
         self._index: StreetIndex | None = None
         self._keep_route = KEEP_ROUTE_FREE_HOME
         self.road_lane = ""  # the road lane the last move named ("" off the roads)
-        self.max_placement_error_m = 0.0
-        self.placement_misses = 0  # steps where SUMO's position left the tolerance
-        self.keep_route_counts: dict[int, int] = {}
+        self.record = PlacementRecord()
 
     def add(self, home_edge_id: str, index: StreetIndex) -> None:
         """The person on the home edge, waiting there for good; it departs in SUMO's next
@@ -109,7 +117,8 @@ class AgentPerson:
             ) from error
         self._keep_route = keep_route
         self.road_lane = lane if keep_route == KEEP_ROUTE_FREE_ANY_LANE else ""
-        self.keep_route_counts[keep_route] = self.keep_route_counts.get(keep_route, 0) + 1
+        counts = self.record.keep_route_counts
+        counts[keep_route] = counts.get(keep_route, 0) + 1
 
     def check_placement(self, pose: Pose) -> None:
         """Count how far SUMO has the person from ``pose`` after the step."""
@@ -118,9 +127,10 @@ class AgentPerson:
         except libsumo.TraCIException as error:
             raise SimulationError(f"the agent vanished from SUMO: {error}") from error
         error_m = math.hypot(x - pose.x_m, y - pose.y_m)
-        self.max_placement_error_m = max(self.max_placement_error_m, error_m)
+        record = self.record
+        record.max_error_m = max(record.max_error_m, error_m)
         if error_m > self._config.placement_tolerance_m:
-            self.placement_misses += 1
+            record.misses += 1
 
     @staticmethod
     def position() -> tuple[float, float]:

@@ -31,7 +31,7 @@ from rcr_sumo.sim.sumo.config import SumoConfig, sumo_command
 from rcr_sumo.sim.sumo.footprints import within
 from rcr_sumo.sim.sumo.home_net import HomeNet, home_net
 from rcr_sumo.sim.sumo.lane_hold import LaneChangeHold
-from rcr_sumo.sim.sumo.person import AGENT_PERSON_ID, AgentPerson
+from rcr_sumo.sim.sumo.person import AGENT_PERSON_ID, AgentPerson, PlacementRecord
 from rcr_sumo.sim.sumo.signal_phases import SignalState
 from rcr_sumo.sim.sumo.simulation import Simulation, sumo_errors
 from rcr_sumo.sim.sumo.street_index import StreetIndex
@@ -82,6 +82,7 @@ class SumoWorld(UnicycleAgent):
         self._vehicles = Vehicles(self._simulation)
         self._routes = VehicleRoutes(self._lights)
         self._person = AgentPerson(config, self._vehicles, self._routes)
+        self.placement: PlacementRecord = self._person.record  # how well SUMO kept it
         self._lane_hold = LaneChangeHold(
             config.lane_change_hold_m, config.agent_radius_m, self._vehicles
         )
@@ -245,21 +246,6 @@ class SumoWorld(UnicycleAgent):
     def vehicle_count(self) -> int:
         self._require_open()
         return self._vehicles.count()
-
-    # -- how well SUMO kept the person, and where the time went --------------------------
-
-    @property
-    def max_placement_error_m(self) -> float:
-        return self._person.max_placement_error_m
-
-    @property
-    def placement_misses(self) -> int:
-        """Steps where SUMO's position of the person left ``placement_tolerance_m``."""
-        return self._person.placement_misses
-
-    @property
-    def keep_route_counts(self) -> dict[int, int]:
-        return self._person.keep_route_counts
 
     @property
     def step_timings_s(self) -> dict[str, float]:

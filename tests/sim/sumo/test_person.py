@@ -45,7 +45,7 @@ def test_placement_is_exact_on_grass_sidewalks_roads_and_crossings(grid_traffic,
             lane = world.sumo_agent_lane()
             if not lane.startswith((HOME_EDGE_ID, ":")):
                 lanes_on_road.add(lane)
-        counts = dict(world.keep_route_counts)
+        counts = dict(world.placement.keep_route_counts)
         end = world.agent_pose()
     assert len(commands) > 2500  # a long walk
     assert worst_m < 0.05, worst_m
@@ -68,8 +68,8 @@ def test_placement_is_exact_in_an_osm_town(cache_dir):
         world.apply_command(3.0, 0.0)
         for _ in range(1000):
             world.step()
-        assert world.max_placement_error_m < 0.05 and world.placement_misses == 0
-        assert world.keep_route_counts[KEEP_ROUTE_FREE_ANY_LANE] > 50
+        assert world.placement.max_error_m < 0.05 and world.placement.misses == 0
+        assert world.placement.keep_route_counts[KEEP_ROUTE_FREE_ANY_LANE] > 50
 
 
 def test_a_car_stops_for_the_agent_on_a_crossing(cache_dir, tmp_path):
