@@ -19,7 +19,8 @@ from rcr_sumo.evaluation.episode import prepare_traffic
 from rcr_sumo.maps.rasterise import cached_semantic_map
 from rcr_sumo.scenario import load_scenario
 from rcr_sumo.sim.interface import Pose
-from rcr_sumo.sim.sumo_bridge import SumoConfig, SumoWorld
+from rcr_sumo.sim.sumo.config import SumoConfig
+from rcr_sumo.sim.sumo.world import SumoWorld
 from rcr_sumo.sim.worker import run_in_worker
 
 pytestmark = pytest.mark.sumo
@@ -62,8 +63,8 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
             collision_steps += world.safety_report().collision
         return {
             "steps": len(poses) - 1,
-            "modes": dict(world.keep_route_counts),
-            "max_placement_error_m": world.max_placement_error_m,
+            "modes": dict(world.placement.keep_route_counts),
+            "max_placement_error_m": world.placement.max_error_m,
             "collision_steps": collision_steps,
         }
 
