@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import gzip
 import hashlib
-import os
 import re
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from rcr_sumo.errors import InputError
+from rcr_sumo.files import atomic_write
 
 HOME_EDGE_ID = "rcr_home"
 HOME_EDGE_LENGTH_M = 100.0
@@ -104,12 +103,5 @@ def _with_home_edge(text: str, x0: float, y0: float, path: Path) -> str:
 
 
 def _write_atomically(target: Path, data: bytes) -> None:
-    handle, temporary = tempfile.mkstemp(dir=target.parent, suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(gzip.compress(data, compresslevel=5, mtime=0))
-        os.chmod(temporary, 0o644)  # mkstemp's 0600 would hide the cache from other users
-        os.replace(temporary, target)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    with atomic_write(target) as stream:
+        stream.write(gzip.compress(data, compresslevel=5, mtime=0))

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +16,7 @@ import sumolib
 from shapely.geometry import LineString, Polygon
 
 from rcr_sumo.errors import InputError
+from rcr_sumo.files import atomic_write
 from rcr_sumo.maps.vehicle_classes import MOTOR_TRAFFIC_CLASSES
 
 # 2: bicycle-only lanes are no longer roads; 3, 4: lane ids; 5, 6: junctions' internal lanes;
@@ -92,11 +91,8 @@ class StreetGeometry:
                 pass  # unreadable: rebuild it
         geometry = StreetGeometry.from_net(net_path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(handle, "w") as stream:
+        with atomic_write(path, "w") as stream:
             json.dump(geometry._to_json(), stream)
-        os.chmod(temporary, 0o644)  # mkstemp's 0600 would hide the cache from other users
-        os.replace(temporary, path)
         return geometry
 
     def _to_json(self) -> dict:
