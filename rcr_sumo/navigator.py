@@ -46,26 +46,22 @@ from rcr_sumo.errors import (
 from rcr_sumo.ltl import BuchiAutomaton, Formula, parse
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigation.crossing_guard import CrossingGuard
+from rcr_sumo.navigation.local_control import Odometer, dwa_circles, local_command
 from rcr_sumo.navigation.planner import Planner
 from rcr_sumo.navigation.replan_schedule import ReplanSchedule
 from rcr_sumo.navigation.standing_obstacles import StandingObstacles
 from rcr_sumo.navigation.task_tracker import TaskTracker
 from rcr_sumo.planning.crossing import CrossingConfig, CrossingDecision
 from rcr_sumo.planning.dwa import (
-    Circle,
     DwaCommand,
     DwaConfig,
     RobotState,
     brake_command,
-    dwa_control,
-    lookahead_point,
     remaining_path,
-    turn_on_the_spot,
 )
 from rcr_sumo.planning.global_path import CostMapConfig, GlobalPath
 from rcr_sumo.planning.task_plan import TaskPlan
 from rcr_sumo.planning.task_policy import PlanContext, TaskPolicy
-from rcr_sumo.planning.vehicle_prediction import route_circles
 from rcr_sumo.regions.growing import RegionConfig, RegionMap, split_instances
 from rcr_sumo.regions.transition_system import TransitionSystem
 from rcr_sumo.relaxation.rewrite import negative_occurrences
@@ -175,36 +171,14 @@ def _within(obstacles, xy_m: tuple[float, float], range_m: float) -> list[Moving
     return [o for o in obstacles if math.hypot(o.x_m - x_m, o.y_m - y_m) <= range_m]
 
 
-def _turn_to_walk(state: RobotState, path_xy: np.ndarray, dwa: DwaConfig) -> DwaCommand | None:
-    """Turning on the spot towards a path that starts behind the agent (stepping back off a
-    crossing), or None once it faces the path within 30 degrees."""
-    ahead = lookahead_point(path_xy, (state.x_m, state.y_m), 1.0)
-    heading = math.atan2(ahead[1] - state.y_m, ahead[0] - state.x_m)
-    if abs(math.remainder(heading - state.yaw_rad, math.tau)) <= math.radians(30.0):
-        return None
-    return turn_on_the_spot(state, heading, dwa)
-
-
-class Odometer:
-    """How far the agent has walked: the sum of its moves from step to step."""
-
-    def __init__(self) -> None:
-        self.walked_m = 0.0
-        self._last_xy: tuple[float, float] | None = None
-
-    def at(self, x_m: float, y_m: float) -> None:
-        if self._last_xy is not None:
-            self.walked_m += math.hypot(x_m - self._last_xy[0], y_m - self._last_xy[1])
-        self._last_xy = (x_m, y_m)
-
-
-def _circles(obstacles) -> list[Circle]:
-    """The obstacles as the DWA sees them: moving circles covering each."""
-    return [
-        Circle(cx, cy, o.vx_mps, o.vy_mps, r)
-        for o in obstacles
-        for cx, cy, r in o.covering_circles()
-    ]
+def _standing_obstacles(config: NavigatorConfig) -> StandingObstacles:
+    """The obstacles standing on the path, to be planned around, as ``config`` sets them."""
+    return StandingObstacles(
+        config.static_speed_mps,
+        config.static_range_m,
+        config.cost_map.robot_radius_m,
+        config.min_replan_interval_s,
+    )
 
 
 class Navigator:
@@ -235,12 +209,7 @@ class Navigator:
         self._tracker = TaskTracker(parse(task) if isinstance(task, str) else task)
         free = _free_labels(self._tracker.task)
         self._schedule = ReplanSchedule(config, agent_map, world.ground_map, free)
-        standing = StandingObstacles(
-            config.static_speed_mps,
-            config.static_range_m,
-            config.cost_map.robot_radius_m,
-            config.min_replan_interval_s,
-        )
+        standing = _standing_obstacles(config)
         self._planner = Planner(
             agent_map, self.goal_xy_m, config.regions, config.cost_map, standing, self._tracker
         )
@@ -438,31 +407,10 @@ class Navigator:
         path_xy, brake = self._guard.path_for(xy_m, state, path.smoothed_xy_m, seen)
         if brake:
             return brake_command(state, dwa)
-        if self._guard.hurrying:
-            dwa = replace(dwa, weight_speed=self.config.crossing.hurry_weight_speed)
-        elif self._guard.stepping_back:
-            turn = _turn_to_walk(state, path_xy, dwa)
-            if turn is not None:
-                return turn
-        return dwa_control(state, path_xy, path.corridor, self._dwa_circles(near), dwa)
-
-    def _dwa_circles(self, near: list[MovingObstacle]) -> list[Circle]:
-        """The obstacles as the DWA sees them: vehicles the world can route carried along
-        their routes (turns included), the others along their velocities."""
-        routes_of = getattr(self.world, "vehicle_routes", None)
-        boxes = [o.obstacle_id for o in near if o.length_m > 0 and o.width_m > 0]
-        if routes_of is None or not boxes or not self.config.dwa_vehicle_routes:
-            return _circles(near)
-        dwa = self.config.dwa
-        routes = routes_of(boxes, dwa.predict_time_s)
-        circles = []
-        for o in near:
-            route = routes.get(o.obstacle_id)
-            if route is None:
-                circles.extend(_circles([o]))
-            else:
-                circles.extend(route_circles(o, route, dwa.dt_s, dwa.steps))
-        return circles
+        circles = dwa_circles(self.world, near, dwa, self.config.dwa_vehicle_routes)
+        return local_command(
+            state, path_xy, path.corridor, circles, dwa, self._guard, self.config.crossing
+        )
 
     def _at_the_end(self, pose, path: GlobalPath) -> bool:
         """At the end of the path, in the plan's final region."""

@@ -131,3 +131,21 @@ def test_no_test_reads_the_developers_shared_folder():
         for match in SHARED_REFERENCES.finditer(text)
     ]
     assert not offences, "\n".join(offences)
+
+
+MAX_MODULE_LINES = 600  # issue 19: a module is one concern, small enough to read whole
+MAX_CLASS_LINES = 250
+
+
+def test_no_module_or_class_grows_past_its_size():
+    too_big = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        name = path.relative_to(REPO_ROOT)
+        if text.count("\n") > MAX_MODULE_LINES:
+            too_big.append(f"{name}: {text.count(chr(10))} lines (at most {MAX_MODULE_LINES})")
+        for node in ast.walk(ast.parse(text)):
+            lines = getattr(node, "end_lineno", 0) - getattr(node, "lineno", 0) + 1
+            if isinstance(node, ast.ClassDef) and lines > MAX_CLASS_LINES:
+                too_big.append(f"{name}: class {node.name} {lines} lines ({MAX_CLASS_LINES})")
+    assert not too_big, "split these:\n" + "\n".join(too_big)

@@ -14,18 +14,20 @@ from functools import partial
 import numpy as np
 
 from rcr_sumo.planning.crossing import (
-    HURRY,
-    STEP_BACK,
     CrossingConfig,
     CrossingDecision,
-    CrossingEscape,
     CrossingStretch,
     PathSamples,
     decide_crossing,
-    entered_m,
     find_stretch,
     hold_distance_m,
     stopping_distance_m,
+)
+from rcr_sumo.planning.crossing_watch import (
+    HURRY,
+    STEP_BACK,
+    CrossingEscape,
+    entered_m,
     watch_crossing,
 )
 from rcr_sumo.planning.dwa import DwaConfig, RobotState

@@ -38,7 +38,6 @@ from rcr_sumo.planning.dwa import DwaConfig, closest_on_polyline, distance_to_po
 from rcr_sumo.planning.vehicle_prediction import (
     can_stop_before,
     distances_along,
-    earliest_arrival_s,
     earliest_close_s,
     first_within,
 )
@@ -55,7 +54,7 @@ def _traffic_table() -> np.ndarray:
     return table
 
 
-_IS_TRAFFIC = _traffic_table()
+IS_TRAFFIC_LABEL = _traffic_table()
 
 RED_SIGNAL = "red signal"
 SIGNAL_ENDING = "signal about to change"
@@ -113,7 +112,7 @@ class CrossingConfig:
     prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
     # On the crossing, keep watching: a vehicle that may reach the line ahead before the
     # agent is across (at the reckoned pace) makes it hurry on or step back, whichever
-    # clears sooner (:func:`watch_crossing`); hurrying, the DWA weighs speed this much.
+    # clears sooner (rcr_sumo.planning.crossing_watch); hurrying, the DWA weighs speed so.
     watch_on_crossing: bool = True
     hurry_weight_speed: float = 2.0  # the DWA's weight_speed while hurrying (see above)
 
@@ -246,7 +245,7 @@ def hold_distance_m(
     ring = config.kerb_clearance_m * np.stack([np.cos(angles), np.sin(angles)], axis=1)
     around = points[:, None, :] + ring[None, :, :]  # (candidates, 12, 2)
     labels = label_at(around[..., 0].ravel(), around[..., 1].ravel()).reshape(len(points), -1)
-    clear = ~_IS_TRAFFIC[labels].any(axis=1)
+    clear = ~IS_TRAFFIC_LABEL[labels].any(axis=1)
     return float(s_ahead[int(np.argmax(clear))]) if clear.any() else latest_m
 
 
@@ -270,7 +269,7 @@ def find_stretch(
     labels = label_at(
         np.append(points[:, 0], agent_xy_m[0]), np.append(points[:, 1], agent_xy_m[1])
     )
-    traffic = _IS_TRAFFIC[labels]
+    traffic = IS_TRAFFIC_LABEL[labels]
     on_crossing = bool(traffic[-1])
     labels, traffic = labels[:-1], traffic[:-1]
     if on_crossing:
@@ -518,107 +517,3 @@ def decide_crossing(
         return CrossingDecision(True, VEHICLE_APPROACHING, stretch, vehicle.obstacle_id)
     return CrossingDecision(False, stretch=stretch)
 
-
-HURRY = "hurry"
-STEP_BACK = "step back"
-
-
-@dataclass(frozen=True)
-class CrossingEscape:
-    """What the agent on a crossing does about a vehicle that may reach its line before it
-    has cleared it at the reckoned pace: ``move`` is HURRY (on to the far side at top
-    speed) or STEP_BACK (back to the kerb it came from), whichever clears sooner with no
-    vehicle in the way (the sooner, if neither is free). ``back_to_s_m``: the path's arc
-    length to walk back to (STEP_BACK)."""
-
-    move: str
-    vehicle_id: str
-    clear_s: float
-    back_to_s_m: float = 0.0
-
-
-def entered_m(
-    samples: PathSamples, agent_s_m: float, label_at: LabelLookup, config: CrossingConfig
-) -> float:
-    """How far back along the path the agent stepped onto the road or crosswalk it is on:
-    the distance to the last sample behind it that is neither (at most ``max_crossing_m``)."""
-    s_all = samples.s_m
-    lo = int(np.searchsorted(s_all, agent_s_m - config.max_crossing_m))
-    hi = int(np.searchsorted(s_all, agent_s_m, side="right"))
-    if hi <= lo:
-        return 0.0
-    points = samples.xy_m[lo:hi]
-    off_road = np.flatnonzero(~_IS_TRAFFIC[label_at(points[:, 0], points[:, 1])])
-    if not len(off_road):
-        return float(agent_s_m - s_all[lo])
-    return float(agent_s_m - s_all[lo + int(off_road[-1])])
-
-
-def cover_s(distance_m: float, speed_mps: float, dwa: DwaConfig) -> float:
-    """The soonest the agent covers ``distance_m`` from ``speed_mps`` within its limits."""
-    return earliest_arrival_s(distance_m, speed_mps, dwa.max_speed_mps, dwa.max_accel_mps2)
-
-
-def _bearing_rad(from_xy, to_xy) -> float:
-    return math.atan2(to_xy[1] - from_xy[1], to_xy[0] - from_xy[0])
-
-
-def _turn_s(angle_rad: float, dwa: DwaConfig, aligned_rad: float = math.radians(30.0)) -> float:
-    """How long turning on the spot by ``angle_rad`` takes (0 within ``aligned_rad``: the
-    DWA turns that much while walking)."""
-    angle = abs(math.remainder(angle_rad, math.tau))
-    return 0.0 if angle <= aligned_rad else angle / dwa.max_yaw_rate_radps
-
-
-def watch_crossing(
-    samples: PathSamples,
-    agent_s_m: float,
-    agent_yaw_rad: float,
-    agent_speed_mps: float,
-    stretch: CrossingStretch,
-    back_m: float,
-    vehicles: Sequence[MovingObstacle],
-    routes_for: Callable[[float], Mapping[str, VehicleRoute]] | None,
-    config: CrossingConfig,
-    dwa: DwaConfig,
-) -> CrossingEscape | None:
-    """On a crossing (``stretch.on_crossing``, ``back_m`` in from its kerb): None while no
-    vehicle can reach the line ahead before the agent has cleared it at the reckoned pace,
-    else the way out that clears sooner (see :class:`CrossingEscape`). The vehicles' yielding
-    is judged as at the kerb, with the agent already on the line."""
-    if config.vehicles_yield:
-        # a vehicle standing (held for the agent in its way, or at its light) does not set
-        # off into a person in its way: only moving ones may not stop
-        vehicles = [
-            v for v in vehicles if math.hypot(v.vx_mps, v.vy_mps) > config.moving_vehicle_mps
-        ]
-    if not config.enabled or not stretch.on_crossing or not vehicles:
-        return None
-    ahead_line = stretch.line_xy_m
-    pace_s = stretch.exit_m / config.walk_speed_mps
-    back_to_s = max(0.0, agent_s_m - back_m - config.kerb_clearance_m)
-    here = samples.point_at(agent_s_m)
-    ahead_rad = _bearing_rad(here, samples.point_at(agent_s_m + min(1.0, stretch.exit_m)))
-    back_rad = _bearing_rad(here, samples.point_at(back_to_s))
-    # each way: turn on the spot to face it, then walk it at the top speed
-    hurry_s = _turn_s(ahead_rad - agent_yaw_rad, dwa) + cover_s(stretch.exit_m, 0.0, dwa)
-    if _turn_s(ahead_rad - agent_yaw_rad, dwa) == 0.0:
-        hurry_s = cover_s(stretch.exit_m, agent_speed_mps, dwa)
-    back_s = _turn_s(back_rad - agent_yaw_rad, dwa) + cover_s(back_m, 0.0, dwa)
-    routes = routes_for(max(pace_s, back_s)) if routes_for is not None else None
-    seen_from = 0.0 if config.vehicles_yield else None
-
-    def threat(line: np.ndarray, horizon_s: float, crosswalk_m: float):
-        return vehicle_conflict(line, vehicles, horizon_s, config, routes, seen_from, crosswalk_m)
-
-    first = threat(ahead_line, pace_s, stretch.crosswalk_m)
-    if first is None:
-        return None
-    back_line = samples.between(back_to_s, agent_s_m)[::-1]
-    ahead_threat = threat(ahead_line, hurry_s, stretch.crosswalk_m)
-    back_threat = threat(back_line, back_s, math.inf)
-    hurry = (ahead_threat is not None, hurry_s, HURRY, ahead_threat or first)
-    back = (back_threat is not None, back_s, STEP_BACK, back_threat or first)
-    _, clear_s, move, vehicle = min(hurry, back, key=lambda option: option[:2])
-    back_to = back_to_s if move == STEP_BACK else 0.0
-    return CrossingEscape(move, vehicle.obstacle_id, clear_s, back_to)

@@ -12,20 +12,17 @@ from rcr_sumo.errors import ConfigError, SimulationError
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.planning import crossing
 from rcr_sumo.planning.crossing import (
-    HURRY,
     RED_SIGNAL,
     SIGNAL_ENDING,
-    STEP_BACK,
     VEHICLE_APPROACHING,
     CrossingConfig,
     PathSamples,
     decide_crossing,
-    entered_m,
     find_stretch,
     stopping_distance_m,
     vehicle_conflict,
-    watch_crossing,
 )
+from rcr_sumo.planning.crossing_watch import HURRY, STEP_BACK, entered_m, watch_crossing
 from rcr_sumo.planning.dwa import DwaConfig, RobotState, brake_command, remaining_path
 from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose, VehicleRoute
 from rcr_sumo.sim.kinematic import ScriptedSignal

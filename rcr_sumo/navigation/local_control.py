@@ -1,0 +1,100 @@
+"""The local step: what the DWA is given (the obstacles, vehicles along their routes),
+and what the agent does instead on a crossing it must hurry over or step back from.
+
+The navigator (:mod:`rcr_sumo.navigator`) calls :func:`local_command` once the crossing
+guard has said which path to follow; the agent's odometer lives here too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from rcr_sumo.navigation.crossing_guard import CrossingGuard
+from rcr_sumo.planning.crossing import CrossingConfig
+from rcr_sumo.planning.dwa import (
+    Circle,
+    DwaCommand,
+    DwaConfig,
+    RobotState,
+    dwa_control,
+    lookahead_point,
+    turn_on_the_spot,
+)
+from rcr_sumo.planning.global_path import Corridor
+from rcr_sumo.planning.vehicle_prediction import route_circles
+from rcr_sumo.sim.interface import MovingObstacle, World
+
+
+def local_command(
+    state: RobotState,
+    path_xy: np.ndarray,
+    corridor: Corridor | None,
+    circles: list[Circle],
+    dwa: DwaConfig,
+    guard: CrossingGuard,
+    crossing: CrossingConfig,
+) -> DwaCommand:
+    """The DWA's command along ``path_xy``; hurrying over a crossing, with speed weighed
+    ``crossing.hurry_weight_speed``; stepping back from one, turning on the spot first."""
+    if guard.hurrying:
+        dwa = replace(dwa, weight_speed=crossing.hurry_weight_speed)
+    elif guard.stepping_back:
+        turn = _turn_to_walk(state, path_xy, dwa)
+        if turn is not None:
+            return turn
+    return dwa_control(state, path_xy, corridor, circles, dwa)
+
+
+def dwa_circles(
+    world: World, near: list[MovingObstacle], dwa: DwaConfig, along_routes: bool
+) -> list[Circle]:
+    """The obstacles as the DWA sees them: vehicles the world can route carried along
+    their routes (turns included, ``along_routes``), the others along their velocities."""
+    routes_of = getattr(world, "vehicle_routes", None)
+    boxes = [o.obstacle_id for o in near if o.length_m > 0 and o.width_m > 0]
+    if routes_of is None or not boxes or not along_routes:
+        return _circles(near)
+    routes = routes_of(boxes, dwa.predict_time_s)
+    circles = []
+    for o in near:
+        route = routes.get(o.obstacle_id)
+        if route is None:
+            circles.extend(_circles([o]))
+        else:
+            circles.extend(route_circles(o, route, dwa.dt_s, dwa.steps))
+    return circles
+
+
+def _circles(obstacles: list[MovingObstacle]) -> list[Circle]:
+    """The obstacles as the DWA sees them: moving circles covering each."""
+    return [
+        Circle(cx, cy, o.vx_mps, o.vy_mps, r)
+        for o in obstacles
+        for cx, cy, r in o.covering_circles()
+    ]
+
+
+def _turn_to_walk(state: RobotState, path_xy: np.ndarray, dwa: DwaConfig) -> DwaCommand | None:
+    """Turning on the spot towards a path that starts behind the agent (stepping back off a
+    crossing), or None once it faces the path within 30 degrees."""
+    ahead = lookahead_point(path_xy, (state.x_m, state.y_m), 1.0)
+    heading = math.atan2(ahead[1] - state.y_m, ahead[0] - state.x_m)
+    if abs(math.remainder(heading - state.yaw_rad, math.tau)) <= math.radians(30.0):
+        return None
+    return turn_on_the_spot(state, heading, dwa)
+
+
+class Odometer:
+    """How far the agent has walked: the sum of its moves from step to step."""
+
+    def __init__(self) -> None:
+        self.walked_m = 0.0
+        self._last_xy: tuple[float, float] | None = None
+
+    def at(self, x_m: float, y_m: float) -> None:
+        if self._last_xy is not None:
+            self.walked_m += math.hypot(x_m - self._last_xy[0], y_m - self._last_xy[1])
+        self._last_xy = (x_m, y_m)
