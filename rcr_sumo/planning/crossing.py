@@ -114,6 +114,9 @@ class CrossingConfig:
     # agent is across (at the reckoned pace) makes it hurry on or step back, whichever
     # clears sooner (rcr_sumo.planning.crossing_watch); hurrying, the DWA weighs speed so.
     watch_on_crossing: bool = True
+    # stepping back is an option only this soon after stepping on: further in (a walk along
+    # a road), turning round in the lane is worse than going on
+    max_step_back_m: float = 3.0
     hurry_weight_speed: float = 2.0  # the DWA's weight_speed while hurrying (see above)
 
     @property
@@ -149,6 +152,7 @@ class CrossingConfig:
             "moving_vehicle_mps",
             "moving_vehicle_margin_m",
             "hurry_weight_speed",
+            "max_step_back_m",
         )
 
 

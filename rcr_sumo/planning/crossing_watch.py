@@ -113,6 +113,8 @@ def watch_crossing(
     if _turn_s(ahead_rad - agent_yaw_rad, dwa) == 0.0:
         hurry_s = cover_s(stretch.exit_m, agent_speed_mps, dwa)
     back_s = _turn_s(back_rad - agent_yaw_rad, dwa) + cover_s(back_m, 0.0, dwa)
+    if back_m > config.max_step_back_m:
+        back_s = math.inf  # too far in to turn round: on it is
     routes = routes_for(max(pace_s, back_s)) if routes_for is not None else None
     seen_from = 0.0 if config.vehicles_yield else None
 

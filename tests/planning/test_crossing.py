@@ -311,3 +311,12 @@ def test_a_car_standing_by_the_line_is_held_for_the_agent_not_a_threat():
     assert _watch(19.0, standing) is None
     # ... unless the simulator's vehicles are not taken to yield
     assert _watch(19.0, standing, config=replace(CONFIG, vehicles_yield=False)) is not None
+
+
+def test_far_into_the_crossing_the_agent_never_turns_back():
+    # 3.5 m in, past max_step_back_m: the same car as above makes it hurry, not step back
+    escape = _watch(21.5, _westbound(40.0, 14.0))
+    assert escape is not None and escape.move == HURRY
+    # just on (0.5 m), where it stepped back above, but allowed back only 0.2 m: on it goes
+    no_back = replace(CONFIG, max_step_back_m=0.2)
+    assert _watch(18.5, _westbound(40.0, 14.0), config=no_back).move == HURRY

@@ -29,7 +29,7 @@ FULL_VIEW = NavigatorConfig(sensor=SensorConfig(full=True))
 
 def _run(smap, start_xy, goal_xy, method="reactive", config=FULL_VIEW, max_steps=2500, **relax):
     policy = RelaxationPolicy(
-        RelaxationConfig(method=method, **relax), SIDEWALKS_ONLY, max(smap.size_m)
+        RelaxationConfig(method=method, **relax), SIDEWALKS_ONLY, max(smap.size_m), config.cost_map
     )
     world = KinematicWorld(smap, Pose(start_xy[0], start_xy[1], 0.0))
     navigator = Navigator(world, policy.initial_task(), goal_xy, config, policy=policy)
@@ -148,7 +148,9 @@ def test_random_relaxes_reproducibly_by_seed():
 
 
 def test_partial_sensing_finds_the_need_to_relax_on_the_way():
-    partial = NavigatorConfig(sensor=SensorConfig(range_m=12.0))
+    # the paper's optimism: unseen ground is as good as a sidewalk
+    optimist = CostMapConfig(unseen_cost=1.0)
+    partial = NavigatorConfig(sensor=SensorConfig(range_m=12.0), cost_map=optimist)
     world, policy, result = _run(street(100, CROSSWALK_AHEAD), START, GOAL_ACROSS, config=partial)
     assert result.status is NavigationStatus.REACHED
     assert policy.decisions, "the agent must relax once it sees the street"
