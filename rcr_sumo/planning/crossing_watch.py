@@ -115,7 +115,9 @@ def watch_crossing(
     back_s = _turn_s(back_rad - agent_yaw_rad, dwa) + cover_s(back_m, 0.0, dwa)
     if back_m > config.max_step_back_m:
         back_s = math.inf  # too far in to turn round: on it is
-    routes = routes_for(max(pace_s, back_s)) if routes_for is not None else None
+    can_step_back = not math.isinf(back_s)
+    horizon_s = max(pace_s, back_s) if can_step_back else pace_s
+    routes = routes_for(horizon_s) if routes_for is not None else None
     seen_from = 0.0 if config.vehicles_yield else None
 
     def threat(line: np.ndarray, horizon_s: float, crosswalk_m: float):
@@ -124,11 +126,11 @@ def watch_crossing(
     first = threat(ahead_line, pace_s, stretch.crosswalk_m)
     if first is None:
         return None
-    back_line = samples.between(back_to_s, agent_s_m)[::-1]
     ahead_threat = threat(ahead_line, hurry_s, stretch.crosswalk_m)
-    back_threat = threat(back_line, back_s, math.inf)
-    hurry = (ahead_threat is not None, hurry_s, HURRY, ahead_threat or first)
-    back = (back_threat is not None, back_s, STEP_BACK, back_threat or first)
-    _, clear_s, move, vehicle = min(hurry, back, key=lambda option: option[:2])
+    options = [(ahead_threat is not None, hurry_s, HURRY, ahead_threat or first)]
+    if can_step_back:
+        back_threat = threat(samples.between(back_to_s, agent_s_m)[::-1], back_s, math.inf)
+        options.append((back_threat is not None, back_s, STEP_BACK, back_threat or first))
+    _, clear_s, move, vehicle = min(options, key=lambda option: option[:2])
     back_to = back_to_s if move == STEP_BACK else 0.0
     return CrossingEscape(move, vehicle.obstacle_id, clear_s, back_to)
