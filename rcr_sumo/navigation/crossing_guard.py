@@ -45,9 +45,7 @@ class CrossingGuard:
         self._agent_map = agent_map
         self.decision = CrossingDecision(False)
         self.escape: CrossingEscape | None = None  # on the crossing: its way out, if needed
-        # a step back, once begun, is walked to its end (re-deciding every step, the agent
-        # turned to and fro in the lane as a vehicle's prediction came and went)
-        self._stepping_back: CrossingEscape | None = None
+
         # the reading of the current path, with the path array it was made from
         self._samples: tuple[np.ndarray, PathSamples] | None = None
 
@@ -96,7 +94,6 @@ class CrossingGuard:
         agent_s = samples.locate(xy_m)
         stretch = find_stretch(samples, agent_s, xy_m, label_at, cfg)
         if stretch is None:
-            self._stepping_back = None
             return path_xy, False
         # Vehicles are the boxes (SUMO's vehicles); circles are pedestrians, left to the DWA.
         vehicles = [o for o in seen if o.length_m > 0 and o.width_m > 0]
@@ -122,11 +119,6 @@ class CrossingGuard:
         """(path, brake?) on the way over: the path on, or (a vehicle that would reach the
         line before the agent is across, and stepping back clears sooner) the path back to
         the kerb the agent came from."""
-        if not stretch.on_crossing:
-            self._stepping_back = None
-        if self._stepping_back is not None:
-            self.escape = self._stepping_back
-            return samples.between(self.escape.back_to_s_m, agent_s)[::-1].copy(), False
         if not (self.config.watch_on_crossing and stretch.on_crossing and vehicles):
             return path_xy, False
         back_m = entered_m(samples, agent_s, self._agent_map.label_at, self.config)
@@ -144,13 +136,11 @@ class CrossingGuard:
         )
         if self.escape is None or self.escape.move != STEP_BACK:
             return path_xy, False
-        self._stepping_back = self.escape
         return samples.between(self.escape.back_to_s_m, agent_s)[::-1].copy(), False
 
     def _samples_of(self, path_xy: np.ndarray) -> PathSamples:
         if self._samples is None or self._samples[0] is not path_xy:  # a new path
             self._samples = (path_xy, PathSamples.of(path_xy, self.config.sample_step_m))
-            self._stepping_back = None  # its arc lengths were the old path's
         return self._samples[1]
 
     def _signal_for(self, stretch: CrossingStretch) -> PedestrianSignal | None:

@@ -81,6 +81,8 @@ def _turn_to_walk(state: RobotState, path_xy: np.ndarray, dwa: DwaConfig) -> Dwa
     """Turning on the spot towards a path that starts behind the agent (stepping back off a
     crossing), or None once it faces the path within 30 degrees."""
     ahead = lookahead_point(path_xy, (state.x_m, state.y_m), 1.0)
+    if math.hypot(ahead[0] - state.x_m, ahead[1] - state.y_m) < 0.3:
+        return None  # at the end of the way back: no heading to turn to
     heading = math.atan2(ahead[1] - state.y_m, ahead[0] - state.x_m)
     if abs(math.remainder(heading - state.yaw_rad, math.tau)) <= math.radians(30.0):
         return None
