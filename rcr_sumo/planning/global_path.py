@@ -47,8 +47,9 @@ class CostMapConfig:
     # A metre of ground the agent has not seen costs this many metres of seen ground: 1 is
     # the paper's optimism (unseen ground is as good as a sidewalk); more makes plans keep
     # to what is known, and the trigger's d_robot count the unseen metres at this price
-    # (2: downtown's time-outs 5 -> 1 of 15, README "Exploring an unknown town")
-    unseen_cost: float = 2.0
+    # (2 on downtown: time-outs 5 -> 1 of 15, but road metres 5.9 -> 23 an episode; README
+    # "Exploring an unknown town")
+    unseen_cost: float = 1.0
 
     def __post_init__(self) -> None:
         require_positive(self, "robot_radius_m")
