@@ -45,7 +45,6 @@ class CrossingGuard:
         self._agent_map = agent_map
         self.decision = CrossingDecision(False)
         self.escape: CrossingEscape | None = None  # on the crossing: its way out, if needed
-
         # the reading of the current path, with the path array it was made from
         self._samples: tuple[np.ndarray, PathSamples] | None = None
 
