@@ -94,13 +94,15 @@ def watch_crossing(
     vehicle can reach the line ahead before the agent has cleared it at the reckoned pace,
     else the way out that clears sooner (see :class:`CrossingEscape`). The vehicles' yielding
     is judged as at the kerb, with the agent already on the line."""
+    if not config.enabled or not stretch.on_crossing:
+        return None
     if config.vehicles_yield:
         # a vehicle standing (held for the agent in its way, or at its light) does not set
         # off into a person in its way: only moving ones may not stop
         vehicles = [
             v for v in vehicles if math.hypot(v.vx_mps, v.vy_mps) > config.moving_vehicle_mps
         ]
-    if not config.enabled or not stretch.on_crossing or not vehicles:
+    if not vehicles:
         return None
     ahead_line = stretch.line_xy_m
     pace_s = stretch.exit_m / config.walk_speed_mps
@@ -108,10 +110,10 @@ def watch_crossing(
     here = samples.point_at(agent_s_m)
     ahead_rad = _bearing_rad(here, samples.point_at(agent_s_m + min(1.0, stretch.exit_m)))
     back_rad = _bearing_rad(here, samples.point_at(back_to_s))
-    # each way: turn on the spot to face it, then walk it at the top speed
-    hurry_s = _turn_s(ahead_rad - agent_yaw_rad, dwa) + cover_s(stretch.exit_m, 0.0, dwa)
-    if _turn_s(ahead_rad - agent_yaw_rad, dwa) == 0.0:
-        hurry_s = cover_s(stretch.exit_m, agent_speed_mps, dwa)
+    # each way: turn on the spot to face it (from a standstill), then walk it at top speed
+    turn_ahead_s = _turn_s(ahead_rad - agent_yaw_rad, dwa)
+    speed_ahead_mps = agent_speed_mps if turn_ahead_s == 0.0 else 0.0
+    hurry_s = turn_ahead_s + cover_s(stretch.exit_m, speed_ahead_mps, dwa)
     back_s = _turn_s(back_rad - agent_yaw_rad, dwa) + cover_s(back_m, 0.0, dwa)
     if back_m > config.max_step_back_m:
         back_s = math.inf  # too far in to turn round: on it is
