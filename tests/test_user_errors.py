@@ -9,6 +9,7 @@ from __future__ import annotations
 import gzip
 import os
 import re
+import sys
 from pathlib import Path
 
 import pytest
@@ -201,3 +202,57 @@ def test_analyze_reference_not_in_the_logs_names_the_methods_there(tmp_path, cap
     assert main(["analyze", str(logs)]) == 0
     assert main(["analyze", str(logs), "--reference", "full"]) == 0
     assert "full against each method" in capsys.readouterr().out
+
+
+# --- a relaxation policy of the user's own (relaxation.method = "module:Class") -------------
+EXAMPLES = REPO_ROOT / "docs" / "examples"
+POLICY_MODULES = {  # module name -> its text, written into a folder put on sys.path
+    "h20b_no_choose": "class Policy:\n    def __init__(self, config):\n        pass\n",
+    "h20b_no_config": "class Policy:\n    def choose(self, context, candidates):\n        pass\n",
+    "h20b_broken": "class Policy(:\n",
+    "h20b_not_a_class": "def Policy(config):\n    return None\n",
+}
+POLICY_MISTAKES = [
+    ("h20b_absent_module:Policy", r"module 'h20b_absent_module' does not import \(ModuleNotFound"),
+    ("nearest_crosswalk_policy:Nope", r"module 'nearest_crosswalk_policy' has no 'Nope'"),
+    ("h20b_no_choose:Policy", r"'Policy' has no choose\(context, candidates\) method"),
+    ("h20b_no_config:Policy", r"'Policy' must be built as Policy\(config\)"),
+    ("h20b_broken:Policy", r"module 'h20b_broken' does not import \(SyntaxError: "),
+    ("h20b_not_a_class:Policy", r"'Policy' is a function, not a class"),
+    ("h20b_no_choose", r"must be one of reactive, .*'package\.module:Class'"),
+    (":Policy", r"'package\.module:Class' of a policy class: one module, one colon, one class"),
+]
+
+
+@pytest.fixture
+def policy_modules(tmp_path, monkeypatch):
+    folder = tmp_path / "policies"
+    folder.mkdir()
+    for name, text in POLICY_MODULES.items():
+        (folder / f"{name}.py").write_text(text)
+    monkeypatch.syspath_prepend(str(folder))
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    yield
+    for name in POLICY_MODULES:
+        sys.modules.pop(name, None)
+
+
+@pytest.mark.parametrize("how", ["file", "--method", "eval"])
+@pytest.mark.parametrize(("method", "message"), POLICY_MISTAKES)
+def test_a_policy_class_that_fails_to_load_is_one_line_before_any_worker(
+    tmp_path, capsys, no_worker, policy_modules, how, method, message
+):
+    if how == "file":
+        scenario = _scenario(tmp_path, 'method = "reactive"', f'method = "{method}"')
+        argv = ["run", str(scenario)]
+    elif how == "--method":
+        argv = ["run", str(_scenario(tmp_path)), "--method", method]
+    else:
+        argv = ["eval", str(_scenario(tmp_path)), "--methods", f"zero,{method}", "--episodes", "1"]
+    out = tmp_path / "logs"
+    assert main([*argv, "--output", str(out)]) == EXIT_USER_ERROR
+    line = _one_error_line(capsys, argv[0])
+    if how == "eval" and ":" not in method:  # eval names an unknown method its own way
+        message = r"unknown method 'h20b_no_choose'; choose from: .* or a policy class"
+    assert re.search(message, line), line
+    assert not out.exists()

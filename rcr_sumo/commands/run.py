@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from rcr_sumo.caches import add_cache_dir_option, cache_root
 from rcr_sumo.commands.output_paths import check_output_folder
-from rcr_sumo.errors import InputError
+from rcr_sumo.errors import ConfigError, InputError
 from rcr_sumo.relaxation.config import METHODS
 from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S
 
@@ -36,9 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--method",
-        choices=METHODS,
         default=None,
-        help="relaxation method (default: the scenario's)",
+        metavar="M",
+        help=f"relaxation method: {', '.join(METHODS)} or a policy class of your own, "
+        "'package.module:Class' (default: the scenario's)",
     )
     parser.add_argument(
         "--in-process",
@@ -75,6 +76,10 @@ def run(args: argparse.Namespace) -> int:
     # Every mistake in the file, its map or the output folder is reported here, before the
     # worker starts (a worker's error would come back as a crash with a traceback).
     scenario = load_scenario(args.scenario)
+    try:
+        scenario = scenario.overridden(args.method)  # the method is checked here
+    except ConfigError as error:
+        raise InputError(f"--method {args.method!r}: must be {error.allowed}") from None
     if args.print_config:
         print(config_toml(scenario.overridden(args.method, args.output)), end="")
         return 0

@@ -24,11 +24,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
-from rcr_sumo.errors import InputError, RcrError, RecordingError
+from rcr_sumo.errors import ConfigError, InputError, RcrError, RecordingError
 from rcr_sumo.evaluation.episode import EpisodeRequest, crashed_outcome, run_episode_retrying
 from rcr_sumo.evaluation.outcome import EpisodeOutcome, episode_id
 from rcr_sumo.recording.reader import read_episode_log
 from rcr_sumo.relaxation.config import METHODS
+from rcr_sumo.relaxation.plugins import is_plugin_name, load_policy_class
 from rcr_sumo.scenario import Scenario
 from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S
 
@@ -56,10 +57,18 @@ def parse_methods(text: str) -> tuple[str, ...]:
     methods = tuple(name.strip() for name in text.split(",") if name.strip())
     if not methods:
         raise InputError("--methods names no method")
-    unknown = [name for name in methods if name not in METHODS]
+    for name in methods:
+        if not is_plugin_name(name):
+            continue
+        try:  # a user's class that fails to load: one line, before any job
+            load_policy_class(name)
+        except ConfigError as error:
+            raise InputError(f"--methods: {name!r}: must be {error.allowed}") from None
+    unknown = [name for name in methods if name not in METHODS and not is_plugin_name(name)]
     if unknown:
         raise InputError(
             f"unknown method {', '.join(map(repr, unknown))}; choose from: {', '.join(METHODS)}"
+            " or a policy class of your own, 'package.module:Class'"
         )
     if len(set(methods)) != len(methods):
         raise InputError(f"--methods names a method twice: {text}")

@@ -9,8 +9,9 @@ from rcr_sumo.recording.records import Outcome
 
 
 def episode_id(scenario_name: str, method: str, episode: int) -> str:
-    """An episode's id, which names its log: ``downtown-reactive-0007``."""
-    return f"{scenario_name}-{method}-{episode:04d}"
+    """An episode's id, which names its log: ``downtown-reactive-0007``; a policy of the
+    user's (``package.module:Class``) as ``package.module.Class`` (no colon in a file name)."""
+    return f"{scenario_name}-{method.replace(':', '.')}-{episode:04d}"
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,8 @@ Methods (paper section 5):
 - ``zero``: never relax;
 - ``full``: every constraint dropped from the start;
 - ``random``: when the trigger fires, relax a uniformly random candidate (seeded);
-- ``distance-only`` / ``commonsense-only``: the paper's ablations, ranking by S_d or S_c.
+- ``distance-only`` / ``commonsense-only``: the paper's ablations, ranking by S_d or S_c;
+- ``"package.module:Class"``: a policy class of the user's (:mod:`rcr_sumo.relaxation.plugins`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from rcr_sumo.errors import (
 )
 from rcr_sumo.relaxation.commonsense import CommonsenseSource, PaperScores
 from rcr_sumo.relaxation.methods import METHOD_CLASSES
+from rcr_sumo.relaxation.plugins import is_plugin_name, load_policy_class, method_class
 from rcr_sumo.relaxation.scores import PAPER_WEIGHT, Scoring, weight_for_crossover
 
 METHODS = tuple(METHOD_CLASSES)  # what each one does: rcr_sumo.relaxation.methods
@@ -41,7 +43,8 @@ class RelaxationConfig:
     than this many metres farther from the goal"); see :meth:`weight_for_map`.
     """
 
-    method: str = "reactive"  # one of METHODS (rcr_sumo/relaxation/methods.py)
+    # one of METHODS (rcr_sumo/relaxation/methods.py), or "package.module:Class" (plugins.py)
+    method: str = "reactive"
     threshold_m: float = DEFAULT_THRESHOLD_M  # Eq. 2's trigger threshold
     weight: float | None = PAPER_WEIGHT  # Eq. 5's w
     # instead of weight: w such that grass beats a crosswalk that is this much farther
@@ -63,7 +66,10 @@ class RelaxationConfig:
     trigger: str = "paper"
 
     def __post_init__(self) -> None:
-        require_one_of(self, "method", METHODS)
+        if is_plugin_name(self.method):
+            load_policy_class(self.method)  # a user's class that fails, fails here, in one line
+        else:
+            require_one_of(self, "method", METHODS + ("'package.module:Class'",))
         require_one_of(self, "trigger", TRIGGERS)
         require(self, "threshold_m", self.threshold_m >= 0, "a number >= 0")  # inf: never
         for name in ("weight", "grass_over_crosswalk_m"):
@@ -91,11 +97,11 @@ class RelaxationConfig:
 
     @property
     def uses_scores(self) -> bool:
-        return METHOD_CLASSES[self.method].scoring is not None
+        return method_class(self.method).scoring is not None
 
     @property
     def scoring(self) -> Scoring:
-        return METHOD_CLASSES[self.method].scoring or Scoring.COMBINED
+        return method_class(self.method).scoring or Scoring.COMBINED
 
     def weight_for_map(self, map_size_m: float) -> float:
         """Eq. 5's ``w`` on a map of size ``l = map_size_m``."""

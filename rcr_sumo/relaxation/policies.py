@@ -49,7 +49,7 @@ from rcr_sumo.planning.global_path import CostMapConfig
 from rcr_sumo.planning.route import plan_route
 from rcr_sumo.planning.task_policy import PlanContext
 from rcr_sumo.relaxation.config import RelaxationConfig
-from rcr_sumo.relaxation.methods import METHOD_CLASSES
+from rcr_sumo.relaxation.plugins import method_class
 from rcr_sumo.relaxation.rewrite import negative_occurrences, relax_regions
 from rcr_sumo.relaxation.scores import (
     Candidate,
@@ -151,7 +151,7 @@ class RelaxationPolicy:
     relaxed: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self._method = METHOD_CLASSES[self.config.method].for_config(self.config)
+        self._method = method_class(self.config.method).for_config(self.config)
         # tried and did not shorten the walk: region -> (x, y, relaxations made) at the time
         self._useless: dict[str, tuple[float, float, int]] = {}
         self._classes = constrained_classes(self.original_task)
