@@ -31,6 +31,7 @@ FLOORS = {
     "evaluation": 7,
     "cli": 8,
     "__main__": 9,  # python -m rcr_sumo: the CLI itself
+    "api": 9,  # the Python API (rcr_sumo.run, ...): reuses the commands' output checks
     "commands": 8,
 }
 SUMO_BRIDGE = PACKAGE / "sim" / "sumo"  # the SUMO bridge: the one package that imports libsumo

@@ -62,6 +62,9 @@ class EpisodeRequest:
     # checks no goal: it stands still after the last command until the scenario's time
     # limit (give it a limit of the episode's own time to stop where the episode did).
     replay_commands: tuple[tuple[float, float], ...] | None = None
+    # the scenario itself, when it was built or changed in code (the Python API's): run as
+    # it is, and scenario_path is only its name; None: read from scenario_path
+    scenario: Scenario | None = None
 
 
 ProgressCallback = Callable[[float, float, int, str], None]  # time_s, to_goal_m, relaxations
@@ -93,9 +96,13 @@ def _output_dir(request: EpisodeRequest, scenario: Scenario) -> Path:
 def _scenario_or_none(request: EpisodeRequest) -> Scenario | None:
     """The request's scenario; None if it does not load (then no episode starts either)."""
     try:
-        return load_scenario(request.scenario_path)
+        return _request_scenario(request)
     except RcrError:
         return None
+
+
+def _request_scenario(request: EpisodeRequest) -> Scenario:
+    return request.scenario or load_scenario(request.scenario_path)
 
 
 def planned_log_path(request: EpisodeRequest, scenario: Scenario | None = None) -> Path | None:
@@ -150,7 +157,7 @@ def run_episode(
 ) -> EpisodeOutcome:
     """Run one episode here, in this process (see :func:`run_episode_isolated`)."""
     started = time.perf_counter()
-    scenario = load_scenario(request.scenario_path).overridden(request.method)
+    scenario = _request_scenario(request).overridden(request.method)
     method = scenario.relaxation.method
     relaxation = scenario.relaxation
     output_dir = _output_dir(request, scenario)
@@ -394,6 +401,7 @@ class _EpisodeLoop:
                 nearest_vehicle_m=nearest,
                 waiting=report.waiting,
                 escape=report.escape,
+                to_goal_m=self._to_goal_m(pose),
             )
         )
         if step % VEHICLES_EVERY_STEPS == 0:

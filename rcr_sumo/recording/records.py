@@ -46,6 +46,7 @@ class StepRecord(NamedTuple):
     waiting: str = ""  # why the agent holds at the kerb ("red signal", ...), "" if it does not
     # on a crossing with a vehicle coming that may not stop: "hurry" or "step back"; "" if not
     escape: str = ""
+    to_goal_m: float | None = None  # straight-line distance from the agent to the goal
 
 
 STEP_FIELDS = StepRecord._fields

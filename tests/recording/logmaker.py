@@ -114,6 +114,7 @@ def write_steps(
                     i, ""
                 ),
                 escape={9: "step back", 10: "step back", 11: "hurry", 14: "hurry"}.get(i, ""),
+                to_goal_m=round(30.0 - x_m, 3),  # the goal at (30, -3)
             )
         )
         recorder.vehicles(

@@ -20,7 +20,7 @@ from rcr_sumo.recording.foxglove import cell_runs
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
 from rcr_sumo.recording.reader import iter_messages, read_episode_log
 from rcr_sumo.recording.records import STEP_FIELDS, Outcome, StepRecord
-from tests.recording import logmaker
+from tests.recording import logcheck, logmaker
 
 EXPECTED_CHANNELS = {
     "/agent/pose": "foxglove.PoseInFrame",
@@ -65,20 +65,8 @@ def test_the_file_is_a_finished_mcap_with_the_expected_channels(full_log):
 
 
 def test_every_message_validates_against_its_schema_in_the_file(full_log):
-    stream, reader = _summary_reader(full_log)
-    seen = set()
-    validators = {}
-    with stream:
-        for schema, channel, message in reader.iter_messages():
-            if schema.id not in validators:
-                schema_dict = json.loads(schema.data)
-                Draft202012Validator.check_schema(schema_dict)  # the schema itself is valid
-                validators[schema.id] = Draft202012Validator(schema_dict)
-            body = json.loads(message.data)
-            problems = [error.message for error in validators[schema.id].iter_errors(body)]
-            assert not problems, f"{channel.topic}: {problems[:3]}"
-            seen.add(channel.topic)
-    assert seen == set(EXPECTED_CHANNELS)
+    # a real episode's log is checked the same way in tests/test_api.py
+    assert logcheck.assert_messages_match_their_schemas(full_log) == set(EXPECTED_CHANNELS)
 
 
 def test_foxglove_schemas_require_what_foxglove_requires():
@@ -151,13 +139,15 @@ def test_the_step_schema_is_the_step_record():
     schema = S.schema_of(S.STEP)
     assert tuple(schema["properties"]) == STEP_FIELDS
     optional = set(StepRecord._field_defaults)
-    assert optional == {"nearest_vehicle_m", "waiting", "escape"}  # absent from older logs
+    # absent from older logs
+    assert optional == {"nearest_vehicle_m", "waiting", "escape", "to_goal_m"}
     assert schema["required"] == [name for name in STEP_FIELDS if name not in optional]
     assert schema["properties"]["step"] == {"type": "integer", "minimum": 0}
     assert schema["properties"]["x_m"] == {"type": "number"}
     assert schema["properties"]["nearest_vehicle_m"] == {"type": ["number", "null"]}
     assert schema["properties"]["label"] == schema["properties"]["waiting"] == {"type": "string"}
     assert schema["properties"]["escape"] == {"type": "string"}
+    assert schema["properties"]["to_goal_m"] == {"type": ["number", "null"]}
 
 
 def test_the_result_schema_names_every_outcome():
@@ -219,6 +209,7 @@ def test_round_trip_of_the_project_messages(full_log):
         "nearest_vehicle_m": None,
         "waiting": "red signal",
         "escape": "",
+        "to_goal_m": pytest.approx(19.7),
     }
     assert log.steps[4]["label"] == "road" and log.steps[4]["waiting"] == ""
     (decision,) = log.relaxations
