@@ -124,6 +124,23 @@ def test_every_message_of_an_episode_log_matches_its_embedded_schema(policy_epis
     assert {"/agent/step", "/scene/vehicles", "/relaxation/decision", "/map/semantic"} <= topics
 
 
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_an_episode_runs_in_process_from_a_scenario_file_with_settings(tmp_path):
+    path = tmp_path / "across.toml"
+    path.write_text(
+        f'[scenario]\nnet = "{NETS_DIR / "grid"}"\ntime_limit_s = 300\n[traffic]\nkind = "none"\n'
+        f"[agent]\nstart_xy_m = {START}\ngoal_xy_m = {GOAL}\n"
+    )
+    result = rcr_sumo.run(
+        path, method="zero", seed=5, settings={"scenario.time_limit_s": 3}, in_process=True
+    )
+    assert result.outcome.reason == "time limit 3 s" and result.outcome.seed == 5
+    assert result.log_path.parent == tmp_path / "out" / "across"  # the file's own output
+    assert len(result.trajectory) == result.outcome.steps == 30
+    assert result.decisions.empty  # zero never relaxes
+
+
 # --- the Foxglove layout --------------------------------------------------------------------
 def _layout_panels(tree) -> list[str]:
     if isinstance(tree, str):
@@ -185,10 +202,13 @@ def test_the_layout_shows_topics_and_fields_the_log_has(policy_episode):
 def test_the_two_methods_example_runs_and_draws_both(tmp_path):
     script = EXAMPLES / "two_methods.py"
     done = subprocess.run(
-        [sys.executable, str(script), str(tmp_path)], capture_output=True, text=True, timeout=600
+        [sys.executable, str(script), str(tmp_path), "30"],  # 30 simulated seconds, not 200
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert done.returncode == 0, done.stderr[-2000:]
-    assert "zero:" in done.stdout and "reactive:" in done.stdout
+    assert "zero: time limit 30 s" in done.stdout and "reactive: time limit 30 s" in done.stdout
     picture = tmp_path / "two_methods.png"
     assert picture.stat().st_size > 20_000
     assert sorted(p.name for p in tmp_path.glob("*.mcap")) == [
