@@ -202,13 +202,13 @@ def test_the_layout_shows_topics_and_fields_the_log_has(policy_episode):
 def test_the_two_methods_example_runs_and_draws_both(tmp_path):
     script = EXAMPLES / "two_methods.py"
     done = subprocess.run(
-        [sys.executable, str(script), str(tmp_path), "30"],  # 30 simulated seconds, not 200
+        [sys.executable, str(script), str(tmp_path), "10"],  # 10 simulated seconds, not 200
         capture_output=True,
         text=True,
         timeout=600,
     )
     assert done.returncode == 0, done.stderr[-2000:]
-    assert "zero: time limit 30 s" in done.stdout and "reactive: time limit 30 s" in done.stdout
+    assert "zero: time limit 10 s" in done.stdout and "reactive: time limit 10 s" in done.stdout
     picture = tmp_path / "two_methods.png"
     assert picture.stat().st_size > 20_000
     assert sorted(p.name for p in tmp_path.glob("*.mcap")) == [

@@ -10,10 +10,10 @@ The protocol. ``Class`` is any class (no base class needed) with:
   :class:`~rcr_sumo.planning.task_policy.PlanContext` of the plan just made (the task, the
   task plan, the grid path or None, the agent's and the goal's position, the time, the
   metres walked, the agent's region map in ``context.transition_system``); ``candidates``
-  are the :class:`~rcr_sumo.relaxation.scores.Candidate` s (``region``, ``label``,
-  ``centre_xy_m``) on the frontier of what the agent can reach, not relaxed yet. Return one
-  of them to relax it, or None to relax nothing now (the trigger is asked again after the
-  next plan);
+  is a tuple of :class:`~rcr_sumo.relaxation.scores.Candidate` (``region``, ``label``,
+  ``centre_xy_m``): the constrained regions on the frontier of what the agent can reach, not
+  relaxed yet. Return one of them to relax it, or None to relax nothing now (the trigger is
+  asked again after the next plan); any other answer is a PlanningError;
 - optionally ``initial_task(original, classes) -> Formula``: the task the episode starts
   with (``classes``: the constrained classes of the original task); without it, the original.
 
