@@ -207,19 +207,19 @@ def test_analyze_reference_not_in_the_logs_names_the_methods_there(tmp_path, cap
 # --- a relaxation policy of the user's own (relaxation.method = "module:Class") -------------
 EXAMPLES = REPO_ROOT / "docs" / "examples"
 POLICY_MODULES = {  # module name -> its text, written into a folder put on sys.path
-    "h20b_no_choose": "class Policy:\n    def __init__(self, config):\n        pass\n",
-    "h20b_no_config": "class Policy:\n    def choose(self, context, candidates):\n        pass\n",
-    "h20b_broken": "class Policy(:\n",
-    "h20b_not_a_class": "def Policy(config):\n    return None\n",
+    "mypolicy_no_choose": "class Policy:\n    def __init__(self, config):\n        pass\n",
+    "mypolicy_no_config": "class Policy:\n    def choose(self, context, options):\n        pass\n",
+    "mypolicy_broken": "class Policy(:\n",
+    "mypolicy_not_a_class": "def Policy(config):\n    return None\n",
 }
 POLICY_MISTAKES = [
-    ("h20b_absent_module:Policy", r"module 'h20b_absent_module' does not import \(ModuleNotFound"),
+    ("mypolicy_absent:Policy", r"module 'mypolicy_absent' does not import \(ModuleNotFoundError"),
     ("nearest_crosswalk_policy:Nope", r"module 'nearest_crosswalk_policy' has no 'Nope'"),
-    ("h20b_no_choose:Policy", r"'Policy' has no choose\(context, candidates\) method"),
-    ("h20b_no_config:Policy", r"'Policy' must be built as Policy\(config\)"),
-    ("h20b_broken:Policy", r"module 'h20b_broken' does not import \(SyntaxError: "),
-    ("h20b_not_a_class:Policy", r"'Policy' is a function, not a class"),
-    ("h20b_no_choose", r"must be one of reactive, .*'package\.module:Class'"),
+    ("mypolicy_no_choose:Policy", r"'Policy' has no choose\(context, candidates\) method"),
+    ("mypolicy_no_config:Policy", r"'Policy' must be built as Policy\(config\)"),
+    ("mypolicy_broken:Policy", r"module 'mypolicy_broken' does not import \(SyntaxError: "),
+    ("mypolicy_not_a_class:Policy", r"'Policy' is a function, not a class"),
+    ("mypolicy_no_choose", r"must be one of reactive, .*'package\.module:Class'"),
     (":Policy", r"'package\.module:Class' of a policy class: one module, one colon, one class"),
 ]
 
@@ -253,6 +253,6 @@ def test_a_policy_class_that_fails_to_load_is_one_line_before_any_worker(
     assert main([*argv, "--output", str(out)]) == EXIT_USER_ERROR
     line = _one_error_line(capsys, argv[0])
     if how == "eval" and ":" not in method:  # eval names an unknown method its own way
-        message = r"unknown method 'h20b_no_choose'; choose from: .* or a policy class"
+        message = r"unknown method 'mypolicy_no_choose'; choose from: .* or a policy class"
     assert re.search(message, line), line
     assert not out.exists()

@@ -45,7 +45,7 @@ OWNER = "RelaxationConfig"  # the setting a bad name is reported under: relaxati
 
 def is_plugin_name(method: str) -> bool:
     """Whether ``method`` names a class of the user's (``module:Class``), not a built-in."""
-    return method not in METHOD_CLASSES and ":" in method
+    return isinstance(method, str) and method not in METHOD_CLASSES and ":" in method
 
 
 def method_class(method: str) -> type[RelaxationMethod]:

@@ -10,7 +10,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from rcr_sumo.errors import PlanningError
+from rcr_sumo.errors import ConfigError, PlanningError
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.relaxation.plugins import PluginMethod, is_plugin_name, load_policy_class
 from rcr_sumo.relaxation.scores import Candidate
@@ -64,3 +64,5 @@ def test_a_policy_answering_with_no_candidate_it_was_shown_is_refused(examples_o
 def test_built_in_names_are_no_plugins():
     assert not is_plugin_name("reactive")
     assert is_plugin_name("a.b:C")
+    with pytest.raises(ConfigError, match="RelaxationConfig.method = 3: must be one of reactive"):
+        RelaxationConfig(method=3)  # not a name at all: refused as any unknown method
