@@ -87,14 +87,14 @@ def run_program(
             f"{what}: {Path(argv[0]).name} did not finish in {timeout_s:.0f} s"
         ) from error
     if done.returncode != 0:
-        tail = _last_error_lines(done.stderr or done.stdout)
+        tail = last_error_lines(done.stderr or done.stdout)
         code = done.returncode
         reason = f"crashed (signal {-code})" if code < 0 else f"failed (exit {code})"
         raise error_type(f"{what}: {Path(argv[0]).name} {reason}: {tail}")
     return done
 
 
-def _last_error_lines(text: str, keep: int = 2) -> str:
+def last_error_lines(text: str, keep: int = 2) -> str:
     lines = [line.strip() for line in text.splitlines() if line.strip()]
     errors = [line for line in lines if line.lower().startswith(("error", "fatal"))]
     chosen = (errors or lines)[-keep:]

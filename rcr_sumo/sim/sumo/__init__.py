@@ -1,10 +1,13 @@
 """The SUMO bridge: the agent in live SUMO traffic, one module per area (as SUMO's own
-``tools/traci`` has one per domain). The only package of rcr-sumo that imports libsumo.
+``tools/traci`` has one per domain). The only package of rcr-sumo that imports libsumo
+(and traci, its twin over a socket, for sumo-gui).
 
 :class:`rcr_sumo.sim.sumo.world.SumoWorld` implements ``rcr_sumo.sim.interface.World`` as a
 thin composition of the parts that talk to SUMO:
 
-- ``simulation``: the libsumo process (start, step, close; one per process) and its clocks;
+- ``simulation``: the SUMO process (start, step, close; one per process), its clocks, and
+  the API every other part calls (libsumo; traci when the world is built with a GUI);
+- ``gui``, ``gui_overlay``: sumo-gui started and connected; the shapes an episode draws;
 - ``person``: the agent's person, moved onto lanes and crossings every step;
 - ``vehicles``: the vehicles near the agent (a context subscription), as footprints;
 - ``vehicle_routes``: where vehicles go (lanes ahead, red lights that hold them);

@@ -9,7 +9,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import libsumo
 import numpy as np
 
 from rcr_sumo.caches import cache_root
@@ -58,9 +57,9 @@ def run_traffic_only(
         counts = []
         started, started_cpu = time.perf_counter(), time.process_time()
         for step in range(steps):
-            libsumo.simulationStep()
+            simulation.api.simulationStep()
             if step % 10 == 0:
-                counts.append(libsumo.vehicle.getIDCount())
+                counts.append(simulation.api.vehicle.getIDCount())
         wall_s = time.perf_counter() - started
         cpu_s = time.process_time() - started_cpu
     finally:

@@ -7,10 +7,9 @@ SUMO's lane changing does not look at persons (eclipse-sumo/sumo#3242, #7026): o
 
 from __future__ import annotations
 
-import libsumo
-
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.sumo.footprints import ahead_of_rear_m, within
+from rcr_sumo.sim.sumo.simulation import SUMO_ERRORS
 from rcr_sumo.sim.sumo.streets import edge_of_lane
 from rcr_sumo.sim.sumo.vehicles import Vehicles
 
@@ -31,6 +30,7 @@ class LaneChangeHold:
         self._range_m = range_m
         self._agent_radius_m = agent_radius_m
         self._vehicles = vehicles
+        self._api = vehicles.api
         self._held_modes: dict[str, int] = {}  # vehicle -> its own mode
 
     def update(self, pose: Pose, road_lane: str) -> None:
@@ -41,12 +41,12 @@ class LaneChangeHold:
         for vehicle_id in sorted(set(held) - hold):
             mode = held.pop(vehicle_id)
             try:
-                libsumo.vehicle.setLaneChangeMode(vehicle_id, mode)
-            except libsumo.TraCIException:
+                self._api.vehicle.setLaneChangeMode(vehicle_id, mode)
+            except SUMO_ERRORS:
                 pass  # it has left the simulation
         for vehicle_id in sorted(hold - set(held)):
-            held[vehicle_id] = libsumo.vehicle.getLaneChangeMode(vehicle_id)
-            libsumo.vehicle.setLaneChangeMode(vehicle_id, NO_LANE_CHANGES)
+            held[vehicle_id] = self._api.vehicle.getLaneChangeMode(vehicle_id)
+            self._api.vehicle.setLaneChangeMode(vehicle_id, NO_LANE_CHANGES)
 
     def _vehicles_to_hold(self, pose: Pose, road_lane: str) -> set[str]:
         """The vehicles on the other lanes of the agent's edge, in range, not yet past it."""

@@ -34,8 +34,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import libsumo
-
 from rcr_sumo.errors import SimulationError
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.sumo.config import SumoConfig
@@ -48,6 +46,7 @@ from rcr_sumo.sim.sumo.placement import (
     keep_route_for,
     must_return_home,
 )
+from rcr_sumo.sim.sumo.simulation import SUMO_ERRORS
 from rcr_sumo.sim.sumo.street_index import StreetIndex
 from rcr_sumo.sim.sumo.vehicle_routes import VehicleRoutes
 from rcr_sumo.sim.sumo.vehicles import Vehicles
@@ -76,6 +75,7 @@ class AgentPerson:
     def __init__(self, config: SumoConfig, vehicles: Vehicles, routes: VehicleRoutes):
         self._config = config
         self._vehicles = vehicles
+        self._api = vehicles.api
         self._routes = routes
         self._index: StreetIndex | None = None
         self._keep_route = KEEP_ROUTE_FREE_HOME
@@ -86,17 +86,18 @@ class AgentPerson:
         """The person on the home edge, waiting there for good; it departs in SUMO's next
         step, and only then may it be moved."""
         self._index = index
-        libsumo.vehicletype.copy("DEFAULT_PEDTYPE", AGENT_TYPE_ID)
+        types = self._api.vehicletype
+        types.copy("DEFAULT_PEDTYPE", AGENT_TYPE_ID)
         diameter_m = 2 * self._config.agent_radius_m
-        libsumo.vehicletype.setLength(AGENT_TYPE_ID, diameter_m)
+        types.setLength(AGENT_TYPE_ID, diameter_m)
         # A car passes a person whose width does not overlap its own, to the centimetre: on
         # village (full, episodes 18 and 19) cars drove into an agent standing 1.1 m off its
         # lane's centre, the disc 0.1 m into the car's path. A driver keeps a margin.
         margin_m = self._config.agent_lateral_margin_m
-        libsumo.vehicletype.setWidth(AGENT_TYPE_ID, diameter_m + 2 * margin_m)
-        libsumo.vehicletype.setMinGap(AGENT_TYPE_ID, 0.0)
-        libsumo.person.add(AGENT_PERSON_ID, home_edge_id, 0.0, typeID=AGENT_TYPE_ID)
-        libsumo.person.appendWaitingStage(AGENT_PERSON_ID, WAITING_S)
+        types.setWidth(AGENT_TYPE_ID, diameter_m + 2 * margin_m)
+        types.setMinGap(AGENT_TYPE_ID, 0.0)
+        self._api.person.add(AGENT_PERSON_ID, home_edge_id, 0.0, typeID=AGENT_TYPE_ID)
+        self._api.person.appendWaitingStage(AGENT_PERSON_ID, WAITING_S)
 
     def place(self, pose: Pose, agent: Pose) -> None:
         """Move the person to ``pose`` (the agent is at ``agent`` until this step ends)."""
@@ -106,11 +107,11 @@ class AgentPerson:
             lane = self._lane_hint(pose, agent, keep_route)
             if must_return_home(self._keep_route, keep_route, lane, self._road_id):
                 self._return_home()
-            libsumo.person.moveToXY(
+            self._api.person.moveToXY(
                 AGENT_PERSON_ID, lane, pose.x_m, pose.y_m, sumo_angle_deg(pose.yaw_rad),
                 keep_route,
             )
-        except libsumo.TraCIException as error:
+        except SUMO_ERRORS as error:
             raise SimulationError(
                 f"SUMO could not place the agent at ({pose.x_m:.2f}, {pose.y_m:.2f}) with "
                 f"keepRoute {keep_route}: {error}"
@@ -123,8 +124,8 @@ class AgentPerson:
     def check_placement(self, pose: Pose) -> None:
         """Count how far SUMO has the person from ``pose`` after the step."""
         try:
-            x, y = libsumo.person.getPosition(AGENT_PERSON_ID)
-        except libsumo.TraCIException as error:
+            x, y = self._api.person.getPosition(AGENT_PERSON_ID)
+        except SUMO_ERRORS as error:
             raise SimulationError(f"the agent vanished from SUMO: {error}") from error
         error_m = math.hypot(x - pose.x_m, y - pose.y_m)
         record = self.record
@@ -132,18 +133,15 @@ class AgentPerson:
         if error_m > self._config.placement_tolerance_m:
             record.misses += 1
 
-    @staticmethod
-    def position() -> tuple[float, float]:
-        x, y = libsumo.person.getPosition(AGENT_PERSON_ID)
+    def position(self) -> tuple[float, float]:
+        x, y = self._api.person.getPosition(AGENT_PERSON_ID)
         return float(x), float(y)
 
-    @staticmethod
-    def lane() -> str:
-        return libsumo.person.getLaneID(AGENT_PERSON_ID)
+    def lane(self) -> str:
+        return self._api.person.getLaneID(AGENT_PERSON_ID)
 
-    @staticmethod
-    def _road_id() -> str:
-        return libsumo.person.getRoadID(AGENT_PERSON_ID)
+    def _road_id(self) -> str:
+        return self._api.person.getRoadID(AGENT_PERSON_ID)
 
     def _lane_hint(self, pose: Pose, agent: Pose, keep_route: int) -> str:
         """The lane for SUMO to put the person on ("": SUMO chooses): the crossing's for a
@@ -183,17 +181,16 @@ class AgentPerson:
             try:
                 lane = self._vehicles.lane_of(vehicle.obstacle_id)
                 ahead = [lane, *self._routes.lanes_ahead(vehicle.obstacle_id, lane)[:LANES_AHEAD]]
-            except libsumo.TraCIException:
+            except SUMO_ERRORS:
                 continue
             hit = next((name for name in ahead if name in candidates), None)
             if hit is not None:
                 best, best_m = hit, distance_m
         return best
 
-    @staticmethod
-    def _return_home() -> None:
+    def _return_home(self) -> None:
         """Make the home edge the route again (keepRoute 0/6 replaced it by a town lane)."""
-        person = libsumo.person
+        person = self._api.person
         person.appendWalkingStage(AGENT_PERSON_ID, [HOME_EDGE_ID], HOME_EDGE_LENGTH_M / 2)
         person.appendWaitingStage(AGENT_PERSON_ID, WAITING_S)
         person.removeStage(AGENT_PERSON_ID, 0)

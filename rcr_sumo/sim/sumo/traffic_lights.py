@@ -8,8 +8,6 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-import libsumo
-
 from rcr_sumo.sim.sumo.signal_phases import PhaseNow, Phases, SignalState, signal_name
 from rcr_sumo.sim.sumo.simulation import Simulation
 from rcr_sumo.sim.sumo.streets import edge_of_lane
@@ -20,6 +18,7 @@ class TrafficLights:
 
     def __init__(self, simulation: Simulation):
         self._simulation = simulation
+        self.api = simulation.api
         self._links: dict[str, list[tuple[str, int]]] = {}  # crossing -> (light, link)
         self._walkers: dict[str, set[int]] = {}  # light -> its crossings' links
         self._programs: dict[tuple[str, str], Phases] = {}
@@ -28,8 +27,8 @@ class TrafficLights:
         """Which links of which lights signal each of these crossings (once, at the start)."""
         crossings = set(crossing_ids)
         links: dict[str, list[tuple[str, int]]] = {}
-        for tls_id in libsumo.trafficlight.getIDList():
-            for index, link_group in enumerate(libsumo.trafficlight.getControlledLinks(tls_id)):
+        for tls_id in self.api.trafficlight.getIDList():
+            for index, link_group in enumerate(self.api.trafficlight.getControlledLinks(tls_id)):
                 for in_lane, out_lane, _via in link_group:
                     for lane in (in_lane, out_lane):
                         crossing = edge_of_lane(lane)  # lane ":J_c0_0" of edge ":J_c0"
@@ -55,7 +54,7 @@ class TrafficLights:
         if not links:
             return None
         tls_id, link_index = links[0]
-        lights = libsumo.trafficlight
+        lights = self.api.trafficlight
         state = signal_name(lights.getRedYellowGreenState(tls_id)[link_index])
         now = self.phase_now(tls_id)
         if not now.in_program:  # e.g. a light switched off: this phase only
@@ -65,17 +64,17 @@ class TrafficLights:
 
     def phase_now(self, tls_id: str) -> PhaseNow:
         """The light's running program, phase and the seconds left of that phase."""
-        lights = libsumo.trafficlight
+        lights = self.api.trafficlight
         left_s = max(0.0, lights.getNextSwitch(tls_id) - self._simulation.sumo_time_s)
         return PhaseNow(self._phases(tls_id), lights.getPhase(tls_id), left_s)
 
     def _phases(self, tls_id: str) -> Phases:
         """(duration, state string) of each phase of the light's running program (cached;
         an actuated program's durations are its nominal ones)."""
-        program = libsumo.trafficlight.getProgram(tls_id)
+        program = self.api.trafficlight.getProgram(tls_id)
         key = (tls_id, program)
         if key not in self._programs:
-            logics = libsumo.trafficlight.getAllProgramLogics(tls_id)
+            logics = self.api.trafficlight.getAllProgramLogics(tls_id)
             logic = next((lg for lg in logics if lg.programID == program), None)
             self._programs[key] = (
                 () if logic is None else tuple((p.duration, p.state) for p in logic.phases)

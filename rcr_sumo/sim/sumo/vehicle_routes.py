@@ -5,9 +5,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import libsumo
-
 from rcr_sumo.sim.interface import VehicleRoute
+from rcr_sumo.sim.sumo.simulation import SUMO_ERRORS
 from rcr_sumo.sim.sumo.traffic_lights import TrafficLights
 from rcr_sumo.sim.sumo.vehicle_paths import cut_from, join_shapes
 
@@ -25,6 +24,7 @@ class VehicleRoutes:
 
     def __init__(self, lights: TrafficLights):
         self._lights = lights
+        self._api = lights.api
         self._lanes: dict[str, tuple[tuple, float]] = {}  # lane -> (shape, speed limit)
         self._successor: dict[str, str] = {}  # internal lane -> the lane it leads into
 
@@ -37,12 +37,12 @@ class VehicleRoutes:
         for vid in vehicle_ids:
             try:
                 routes[vid] = self._route(vid, horizon_s, holds)
-            except (libsumo.TraCIException, LookupError):
+            except (*SUMO_ERRORS, LookupError):
                 continue
         return routes
 
     def _route(self, vid: str, horizon_s: float, holds: Holds) -> VehicleRoute:
-        vehicle = libsumo.vehicle
+        vehicle = self._api.vehicle
         lane = vehicle.getLaneID(vid)
         if not lane:
             raise LookupError(vid)
@@ -63,7 +63,7 @@ class VehicleRoutes:
         """The lanes after ``lane`` on the vehicle's way: the rest of the junction it is in,
         then for each link ahead its internal lanes and the lane it leads into."""
         lanes = self._through_junction(lane) if lane.startswith(":") else []
-        for link in libsumo.vehicle.getNextLinks(vid):
+        for link in self._api.vehicle.getNextLinks(vid):
             into, via = link[0], link[4]  # (lane, priority, open, foe, via, state, ...)
             if into in lanes:
                 continue
@@ -78,7 +78,7 @@ class VehicleRoutes:
         chain, lane = [], internal_lane
         while lane.startswith(":") and len(chain) < 8:
             if lane not in self._successor:
-                links = libsumo.lane.getLinks(lane)
+                links = self._api.lane.getLinks(lane)
                 self._successor[lane] = links[0][0] if links else ""
             lane = self._successor[lane]
             if not lane:
@@ -90,7 +90,7 @@ class VehicleRoutes:
         """(shape, speed limit) of a lane, read once."""
         if lane not in self._lanes:
             self._lanes[lane] = (
-                tuple(libsumo.lane.getShape(lane)), libsumo.lane.getMaxSpeed(lane)
+                tuple(self._api.lane.getShape(lane)), self._api.lane.getMaxSpeed(lane)
             )
         return self._lanes[lane]
 
@@ -101,7 +101,8 @@ class VehicleRoutes:
         if vid in known:
             return known[vid]
         stop_at_m, red_s = self._red_light_ahead(vid)
-        leader = libsumo.vehicle.getLeader(vid, QUEUE_LOOKAHEAD_M) if depth < QUEUE_DEPTH else None
+        vehicle = self._api.vehicle
+        leader = vehicle.getLeader(vid, QUEUE_LOOKAHEAD_M) if depth < QUEUE_DEPTH else None
         if leader and leader[0]:
             leader_stop_m, leader_red_s = self._held_by_red(leader[0], known, depth + 1)
             queued_m = None if leader_stop_m is None else max(0.0, leader[1]) + leader_stop_m
@@ -114,7 +115,7 @@ class VehicleRoutes:
         """(how far its front can go, seconds the light stays red) of the vehicle's next
         light if that shows it red now, else (None, 0). SUMO stops a vehicle
         ``STOPLINE_GAP_M`` short of the stop line."""
-        upcoming = libsumo.vehicle.getNextTLS(vid)
+        upcoming = self._api.vehicle.getNextTLS(vid)
         if not upcoming:
             return None, 0.0
         tls_id, link_index, distance_m, state = upcoming[0]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-import libsumo
+from traci import constants
 
 from rcr_sumo.sim.interface import MovingObstacle
 from rcr_sumo.sim.sumo.footprints import VehicleTrails, vehicle_obstacle
@@ -19,11 +19,11 @@ from rcr_sumo.sim.sumo.simulation import Simulation
 SUBSCRIPTION_MARGIN_M = 10.0
 
 _VEHICLE_VARIABLES = (
-    libsumo.constants.VAR_POSITION,
-    libsumo.constants.VAR_ANGLE,
-    libsumo.constants.VAR_SPEED,
-    libsumo.constants.VAR_LENGTH,
-    libsumo.constants.VAR_WIDTH,
+    constants.VAR_POSITION,
+    constants.VAR_ANGLE,
+    constants.VAR_SPEED,
+    constants.VAR_LENGTH,
+    constants.VAR_WIDTH,
 )
 
 
@@ -32,6 +32,7 @@ class Vehicles:
 
     def __init__(self, simulation: Simulation):
         self._simulation = simulation
+        self.api = simulation.api
         self._person_id = ""
         self._trails = VehicleTrails()
         self._around: list[MovingObstacle] = []  # as of _around_at_s
@@ -40,9 +41,9 @@ class Vehicles:
     def subscribe(self, person_id: str, range_m: float) -> None:
         """Have SUMO gather the vehicles within ``range_m`` of the person's centre."""
         self._person_id = person_id
-        libsumo.person.subscribeContext(
+        self.api.person.subscribeContext(
             person_id,
-            libsumo.constants.CMD_GET_VEHICLE_VARIABLE,
+            constants.CMD_GET_VEHICLE_VARIABLE,
             range_m + SUBSCRIPTION_MARGIN_M,
             list(_VEHICLE_VARIABLES),
         )
@@ -53,7 +54,7 @@ class Vehicles:
         # SUMO's subscription results once per SUMO step.
         now_s = self._simulation.sumo_time_s
         if self._around_at_s != now_s:
-            results = libsumo.person.getContextSubscriptionResults(self._person_id)
+            results = self.api.person.getContextSubscriptionResults(self._person_id)
             position, angle, speed, length, width = _VEHICLE_VARIABLES
             trails = self._trails
             trails.update(
@@ -77,7 +78,7 @@ class Vehicles:
         :meth:`around`); the others lie along SUMO's angle.
         """
         self.around()  # brings the trails up to this step
-        vehicle = libsumo.vehicle
+        vehicle = self.api.vehicle
         obstacles = []
         for vid in vehicle.getIDList():
             front, length_m = vehicle.getPosition(vid), vehicle.getLength(vid)
@@ -90,8 +91,7 @@ class Vehicles:
         return obstacles
 
     def count(self) -> int:
-        return libsumo.vehicle.getIDCount()
+        return self.api.vehicle.getIDCount()
 
-    @staticmethod
-    def lane_of(vehicle_id: str) -> str:
-        return libsumo.vehicle.getLaneID(vehicle_id)
+    def lane_of(self, vehicle_id: str) -> str:
+        return self.api.vehicle.getLaneID(vehicle_id)

@@ -6,7 +6,9 @@ person (:mod:`.person`), and every step moves that person to the pose the world 
 from the navigator's command, so SUMO's vehicles react to it (:mod:`.lane_hold` keeps them
 from changing lanes into it); it reports the vehicles near the agent (:mod:`.vehicles`),
 where they are going (:mod:`.vehicle_routes`) and the pedestrian light of the crossing
-ahead (:mod:`.traffic_lights`). No libsumo here: each part talks to SUMO for its own area.
+ahead (:mod:`.traffic_lights`). No libsumo here: each part talks to SUMO for its own area,
+through the API the :class:`~.simulation.Simulation` hands out: libsumo, or traci to sumo-gui
+when the world is built with ``gui`` settings (then :attr:`SumoWorld.overlay` draws on it).
 """
 
 from __future__ import annotations
@@ -29,6 +31,8 @@ from rcr_sumo.sim.interface import (
 from rcr_sumo.sim.safety import SafetyConfig, SafetyReport, check_safety
 from rcr_sumo.sim.sumo.config import SumoConfig, sumo_command
 from rcr_sumo.sim.sumo.footprints import within
+from rcr_sumo.sim.sumo.gui import GuiSettings
+from rcr_sumo.sim.sumo.gui_overlay import GuiOverlay
 from rcr_sumo.sim.sumo.home_net import HomeNet, home_net
 from rcr_sumo.sim.sumo.lane_hold import LaneChangeHold
 from rcr_sumo.sim.sumo.person import AGENT_PERSON_ID, AgentPerson, PlacementRecord
@@ -52,7 +56,8 @@ class SumoWorld(UnicycleAgent):
             world.step()
 
     ``net_path`` is the original net (the one ``ground_map`` was rasterised from); SUMO runs
-    on its derived copy with the home edge (cached in ``cache_dir``).
+    on its derived copy with the home edge (cached in ``cache_dir``). With ``gui`` it runs
+    in sumo-gui, the same episode step for step.
     """
 
     def __init__(
@@ -64,6 +69,7 @@ class SumoWorld(UnicycleAgent):
         config: SumoConfig = SumoConfig(),  # noqa: B008 (frozen: one shared default is safe)
         cache_dir: str | Path | None = None,
         geometry: StreetGeometry | None = None,
+        gui: GuiSettings | None = None,
     ):
         self._net_path = Path(net_path)
         self._traffic = traffic
@@ -77,7 +83,9 @@ class SumoWorld(UnicycleAgent):
         self._command = (0.0, 0.0)
         self._speed_mps = 0.0
         self._yaw_rate_radps = 0.0
-        self._simulation = Simulation()
+        self._simulation = Simulation(gui)
+        # what the episode draws in sumo-gui (None without a GUI)
+        self.overlay = None if gui is None else GuiOverlay(self._simulation.api, gui)
         self._lights = TrafficLights(self._simulation)
         self._vehicles = Vehicles(self._simulation)
         self._routes = VehicleRoutes(self._lights)
@@ -94,8 +102,12 @@ class SumoWorld(UnicycleAgent):
         self.start()
         return self
 
-    def __exit__(self, *exc_info) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc_info) -> None:
+        try:
+            if exc_type is None:  # an episode that ended well: its last view
+                self._save_screenshot()
+        finally:
+            self.close()
 
     def start(self) -> None:
         net = home_net(self._net_path, self._cache_dir)
@@ -113,6 +125,12 @@ class SumoWorld(UnicycleAgent):
     def close(self) -> None:
         self._simulation.close()
 
+    def _save_screenshot(self) -> None:
+        """With a GUI, the screenshot it was asked for, of the view around the agent."""
+        if self.overlay is not None and self._simulation.is_open:
+            with sumo_errors("sumo-gui could not save the screenshot"):
+                self.overlay.screenshot(self._pose)
+
     def _add_agent(self, net: HomeNet) -> None:
         simulation = self._simulation
         simulation.advance(int(round(self.config.warmup_s / self.config.step_length_s)))
@@ -120,6 +138,8 @@ class SumoWorld(UnicycleAgent):
         simulation.advance(1)  # the person departs; only then may it be moved
         self._person.place(self._start, self._pose)
         self._vehicles.subscribe(AGENT_PERSON_ID, self.config.subscription_range_m)
+        if self.overlay is not None:
+            self.overlay.follow(AGENT_PERSON_ID, self._start)
         simulation.step()
         simulation.start_clock()
 

@@ -1,0 +1,137 @@
+"""What an episode draws over the town in sumo-gui: the agent, its planned path, the regions
+its task forbids and the ones it relaxed, as sumo-gui's polygons and POIs (traci).
+
+The drawing is plain data (points in the net's metres); what to draw is the episode's
+business (:mod:`rcr_sumo.evaluation.gui_view`). Shapes are only drawn: SUMO's vehicles and
+persons take no notice of polygons or POIs, so the episode stays the same step for step.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from types import ModuleType
+
+from rcr_sumo.sim.interface import Pose
+from rcr_sumo.sim.sumo.gui import GuiError, GuiSettings
+
+Color = tuple[int, int, int, int]
+Points = Sequence[tuple[float, float]]
+
+AGENT_POI_ID = "rcr_agent_marker"
+PATH_POLYGON_ID = "rcr_planned_path"
+AGENT_COLOR: Color = (255, 0, 255, 255)  # magenta: no other colour of the GUI's default scheme
+AGENT_SIZE_M = 2.0  # drawn larger than the 0.6 m robot, to be seen from a town's view
+PATH_COLOR: Color = (0, 90, 255, 255)
+PATH_WIDTH_M = 0.4
+# layers above the net (lanes are drawn at 0): regions, then the path, then the agent
+REGION_LAYER, PATH_LAYER, AGENT_LAYER = 100, 110, 120
+# the view at the start and in the screenshot: this far around the agent [m]
+VIEW_HALF_WIDTH_M = 40.0
+SCREENSHOT_WAIT_S = 10.0  # sumo-gui writes the picture at its next redraw
+
+
+class GuiOverlay:
+    """The episode's shapes in sumo-gui's main view, added once and then moved or reshaped."""
+
+    def __init__(self, api: ModuleType, settings: GuiSettings):
+        self._api = api
+        self._settings = settings
+        self._view = ""
+        self._agent_drawn = False
+        self._path_drawn = False
+        self._regions: dict[str, tuple[Color, tuple]] = {}  # drawn polygon -> (colour, shape)
+
+    def follow(self, person_id: str, start: Pose) -> None:
+        """Centre the main view on the agent's start and keep it on the agent's person."""
+        gui = self._api.gui
+        self._view = gui.DEFAULT_VIEW
+        half = VIEW_HALF_WIDTH_M
+        gui.setBoundary(self._view, start.x_m - half, start.y_m - half,
+                        start.x_m + half, start.y_m + half)
+        gui.trackVehicle(self._view, person_id)  # persons are tracked as vehicles are
+        self.agent(start)
+
+    def agent(self, pose: Pose) -> None:
+        """The agent's marker at ``pose``."""
+        poi = self._api.poi
+        if not self._agent_drawn:
+            poi.add(AGENT_POI_ID, pose.x_m, pose.y_m, AGENT_COLOR, poiType="rcr agent",
+                    layer=AGENT_LAYER, width=AGENT_SIZE_M, height=AGENT_SIZE_M)
+            self._agent_drawn = True
+        else:
+            poi.setPosition(AGENT_POI_ID, pose.x_m, pose.y_m)
+
+    def path(self, points: Points) -> None:
+        """The planned path as a line (an empty one hides it)."""
+        polygon = self._api.polygon
+        shape = [(float(x), float(y)) for x, y in points]
+        if len(shape) < 2:
+            if self._path_drawn:
+                polygon.remove(PATH_POLYGON_ID)
+                self._path_drawn = False
+            return
+        if self._path_drawn:
+            polygon.setShape(PATH_POLYGON_ID, shape)
+        else:
+            polygon.add(PATH_POLYGON_ID, shape, PATH_COLOR, fill=False, polygonType="rcr path",
+                        layer=PATH_LAYER, lineWidth=PATH_WIDTH_M)
+            self._path_drawn = True
+
+    def regions(self, shapes: Mapping[str, tuple[Color, Points]]) -> None:
+        """Exactly these filled polygons (name -> (colour, outline)); the others go."""
+        polygon = self._api.polygon
+        for name in sorted(set(self._regions) - set(shapes)):
+            polygon.remove(name)
+            del self._regions[name]
+        for name, (color, points) in sorted(shapes.items()):
+            shape = tuple((float(x), float(y)) for x, y in points)
+            drawn = self._regions.get(name)
+            if drawn == (color, shape):
+                continue
+            if drawn is None:
+                polygon.add(name, list(shape), color, fill=True, polygonType="rcr region",
+                            layer=REGION_LAYER)
+            else:
+                polygon.setShape(name, list(shape))
+                polygon.setColor(name, color)
+            self._regions[name] = (color, shape)
+
+    def screenshot(self, centre: Pose) -> Path | None:
+        """Save the view around ``centre`` to the settings' screenshot path, if any (one more
+        SUMO step: sumo-gui draws it then; the episode is over by now). sumo-gui writes a
+        file beside it, renamed once complete: no half-written picture under that name."""
+        path = self._settings.screenshot_path
+        if path is None or not self._view:
+            return None
+        path = Path(path).resolve()
+        partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+        partial.unlink(missing_ok=True)
+        gui, half = self._api.gui, VIEW_HALF_WIDTH_M
+        gui.setBoundary(self._view, centre.x_m - half, centre.y_m - half,
+                        centre.x_m + half, centre.y_m + half)
+        width, height = self._settings.window_size_px
+        gui.screenshot(self._view, str(partial), width, height)
+        self._api.simulationStep()
+        deadline = time.monotonic() + SCREENSHOT_WAIT_S
+        while not _complete_png(partial):
+            if time.monotonic() > deadline:
+                partial.unlink(missing_ok=True)
+                raise GuiError(f"sumo-gui wrote no screenshot to {path}")
+            time.sleep(0.1)
+        os.replace(partial, path)
+        return path
+
+
+def _complete_png(path: Path) -> bool:
+    """Whether ``path`` holds a PNG written to its end (its last chunk, IEND, is there)."""
+    try:
+        with path.open("rb") as file:
+            head = file.read(8)
+            file.seek(max(0, path.stat().st_size - 12))
+            tail = file.read()
+    except OSError:
+        return False
+    return head == b"\x89PNG\r\n\x1a\n" and b"IEND" in tail
