@@ -72,6 +72,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"wall-clock limit of one episode in seconds (default {DEFAULT_TIMEOUT_S:g})",
     )
     add_cache_dir_option(parser)
+    # Options of `rcr-sumo run` a user may try here: accepted by the parser only to say so.
+    for option in RUN_ONLY_OPTIONS:  # with or without a value (--save-sumocfg PATH)
+        parser.add_argument(option, nargs="?", const=True, default=None, help=argparse.SUPPRESS)
+
+
+RUN_ONLY_OPTIONS = ("--gui", "--save-sumocfg")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -88,6 +94,12 @@ def run(args: argparse.Namespace) -> int:
     from rcr_sumo.scenario import load_scenario
 
     # Every mistake is reported here, before any episode starts.
+    for option in RUN_ONLY_OPTIONS:
+        if getattr(args, option.lstrip("-").replace("-", "_")) is not None:
+            raise InputError(
+                f"{option} is for `rcr-sumo run` (one episode): "
+                f"rcr-sumo run {args.scenario} {option} ..."
+            )
     methods = parse_methods(args.methods)
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be 1 or more, got {args.workers}")

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rcr_sumo.caches import add_cache_dir_option, cache_root
-from rcr_sumo.commands.output_paths import check_output_folder
+from rcr_sumo.commands.output_paths import check_output_file, check_output_folder
 from rcr_sumo.errors import InputError
 from rcr_sumo.relaxation.config import METHODS
 from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S
@@ -54,6 +54,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add_cache_dir_option(parser)
     parser.add_argument(
+        "--gui",
+        action="store_true",
+        help="run the episode in sumo-gui (the same episode, step for step), with the agent, "
+        "its planned path, the regions its task forbids and the relaxed ones drawn",
+    )
+    parser.add_argument(
+        "--gui-screenshot",
+        type=Path,
+        default=None,
+        metavar="PNG",
+        help="with --gui: save sumo-gui's view around the agent at the episode's end here",
+    )
+    parser.add_argument(
+        "--save-sumocfg",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="write the episode's net, traffic and SUMO settings as PATH (a .sumocfg that "
+        "plain sumo or sumo-gui opens; the files it names are copied beside it), and run "
+        "nothing",
+    )
+    parser.add_argument(
         "--print-config",
         action="store_true",
         help="print the effective configuration (every key, defaults filled in, --method "
@@ -79,6 +101,9 @@ def run(args: argparse.Namespace) -> int:
         print(config_toml(scenario.overridden(args.method, args.output)), end="")
         return 0
     cache_dir = cache_root(args.cache_dir)
+    if args.save_sumocfg is not None:
+        return _save_sumocfg(scenario, args.save_sumocfg, cache_dir)
+    gui = _gui_settings(args)
     if args.output is not None:
         check_output_folder(args.output, "--output")
     else:
@@ -90,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
         output_dir=str(args.output) if args.output else None,
         method=args.method,
         cache_dir=str(cache_dir),
+        gui=gui,
     )
     if args.in_process:
         outcome = run_episode(request, print_progress)
@@ -97,6 +123,35 @@ def run(args: argparse.Namespace) -> int:
         outcome = run_episode_isolated(request, timeout_s=args.timeout, progress=True)
     print(format_outcome(outcome))
     return 1 if outcome.crashed else 0
+
+
+def _gui_settings(args: argparse.Namespace):
+    """sumo-gui's settings for ``--gui`` (None without it), checked before the worker starts:
+    a display, the program, the screenshot's folder."""
+    if args.gui_screenshot is not None and not args.gui:
+        raise InputError("--gui-screenshot needs --gui")
+    if not args.gui:
+        return None
+    from rcr_sumo.sim.sumo.gui import GuiSettings, gui_program
+
+    gui_program()
+    if args.gui_screenshot is not None:
+        check_output_file(args.gui_screenshot, "--gui-screenshot")
+    return GuiSettings(screenshot_path=args.gui_screenshot)
+
+
+def _save_sumocfg(scenario, path: Path, cache_dir: Path) -> int:
+    from rcr_sumo.evaluation.episode import prepare_traffic
+    from rcr_sumo.sim.sumo.sumocfg import save_sumocfg
+
+    check_output_file(path, "--save-sumocfg")
+    if path.suffix != ".sumocfg":
+        raise InputError(f"--save-sumocfg {path}: the file name must end in .sumocfg")
+    traffic = prepare_traffic(scenario, cache_dir)
+    written = save_sumocfg(path, scenario.net, traffic, scenario.sumo)
+    print(f"wrote {path} (open it with sumo-gui -c {path}); beside it: "
+          + ", ".join(p.name for p in written))
+    return 0
 
 
 def format_outcome(outcome: EpisodeOutcome) -> str:

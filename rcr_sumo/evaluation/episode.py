@@ -24,6 +24,7 @@ import numpy as np
 from rcr_sumo import __version__
 from rcr_sumo.caches import cache_root
 from rcr_sumo.errors import RcrError
+from rcr_sumo.evaluation.gui_view import GuiView
 from rcr_sumo.evaluation.outcome import EpisodeOutcome, episode_id
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.nets import NetFiles, read_credit
@@ -37,6 +38,7 @@ from rcr_sumo.regions.growing import split_instances
 from rcr_sumo.relaxation.policies import RelaxationPolicy, constrained_classes
 from rcr_sumo.scenario import VEHICLES_LOGGED_RANGE_M, Scenario, effective_config, load_scenario
 from rcr_sumo.sim.interface import Pose
+from rcr_sumo.sim.sumo.gui import GuiSettings
 from rcr_sumo.sim.sumo.traffic import TrafficFiles, random_traffic
 from rcr_sumo.sim.sumo.world import SumoWorld
 from rcr_sumo.sim.worker import DEFAULT_TIMEOUT_S, WorkerResult, run_in_worker
@@ -62,6 +64,9 @@ class EpisodeRequest:
     # checks no goal: it stands still after the last command until the scenario's time
     # limit (give it a limit of the episode's own time to stop where the episode did).
     replay_commands: tuple[tuple[float, float], ...] | None = None
+    # run the episode in sumo-gui, drawn as it goes (rcr_sumo.evaluation.gui_view); the
+    # same episode, step for step
+    gui: GuiSettings | None = None
 
 
 ProgressCallback = Callable[[float, float, int, str], None]  # time_s, to_goal_m, relaxations
@@ -197,7 +202,8 @@ def run_episode(
     recorder = EpisodeRecorder(log_path, scenario_meta, meta) if log_path else None
     try:
         with SumoWorld(
-            scenario.net.net_path, traffic, semantic, start, sumo, cache_dir=cache_dir
+            scenario.net.net_path, traffic, semantic, start, sumo, cache_dir=cache_dir,
+            gui=request.gui, outputs_prefix=output_dir / ident,
         ) as world:
             if request.replay_commands is None:
                 navigator = Navigator(
@@ -302,6 +308,9 @@ class _EpisodeLoop:
         self._decisions_logged = 0
         self._task_logged = None
         self.near_miss_margin_m = safety.near_miss_margin_m
+        overlay = getattr(world, "overlay", None)  # sumo-gui's drawing, if it runs in one
+        constrained = constrained_classes(policy.original_task)
+        self.view = None if overlay is None else GuiView(overlay, constrained)
 
     def run(self, time_limit_s: float, progress: ProgressCallback | None) -> dict:
         world, navigator = self.world, self.navigator
@@ -318,6 +327,8 @@ class _EpisodeLoop:
             report = navigator.step()
             pose = world.agent_pose()
             self._account(pose, step, report)
+            if self.view is not None:
+                self.view.update(step, navigator, tuple(self.policy.relaxed), pose)
             if report.status is NavigationStatus.REACHED:
                 outcome, reason, steps = Outcome.GOAL_REACHED, "goal reached", step + 1
                 break

@@ -19,6 +19,13 @@ from rcr_sumo.errors import (
 from rcr_sumo.sim.sumo.traffic import TrafficFiles
 from rcr_sumo.sumo_tools import binary
 
+# SUMO's standard outputs a scenario may ask for: name -> (sumo option, file name's end)
+SUMO_OUTPUTS = {
+    "fcd": ("--fcd-output", "fcd.xml"),
+    "tripinfo": ("--tripinfo-output", "tripinfo.xml"),
+    "emissions": ("--emission-output", "emissions.xml"),
+    "summary": ("--summary-output", "summary.xml"),
+}
 PEDESTRIAN_MODELS = ("striping", "nonInteracting", "jupedsim")
 COLLISION_ACTIONS = ("none", "warn", "teleport", "remove")  # SUMO's --collision.action
 
@@ -47,7 +54,10 @@ class SumoConfig:
     lane_change_hold_m: float = 50.0
     # SUMO sees the person this much wider on each side than its disc (see sim/sumo/person.py)
     agent_lateral_margin_m: float = 0.3
-    # more sumo options, after rcr-sumo's own: outputs ("--fcd-output", "fcd.xml"), ...
+    # SUMO's own outputs into the episode's folder, as EPISODE.fcd.xml, ...: any of "fcd"
+    # (every vehicle and person each step: large), "tripinfo", "emissions", "summary"
+    outputs: tuple[str, ...] = ()
+    # more sumo options, after rcr-sumo's own (e.g. "--device.fcd.period", "1")
     extra_args: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -62,12 +72,19 @@ class SumoConfig:
         require_one_of(self, "collision_action", COLLISION_ACTIONS)
         require_integer(self, "seed")
         require_arguments(self, "extra_args")
+        unknown = [name for name in self.outputs if name not in SUMO_OUTPUTS]
+        known = ", ".join(SUMO_OUTPUTS)
+        require(self, "outputs", not unknown, f"a list of SUMO outputs out of {known}")
+        require(self, "outputs", len(set(self.outputs)) == len(self.outputs), "no name twice")
 
 
 def sumo_command(
-    net_path: Path, traffic: TrafficFiles, config: SumoConfig
+    net_path: Path, traffic: TrafficFiles, config: SumoConfig, outputs_prefix: Path | None = None
 ) -> list[str]:
-    """The argument list ``libsumo.start`` gets (no shell, no GUI)."""
+    """The argument list ``libsumo.start`` gets (no shell; :mod:`.gui` makes it sumo-gui's).
+
+    ``config.outputs`` are written to ``outputs_prefix`` + ``.fcd.xml`` and so on (None:
+    none are written, e.g. in the benchmarks)."""
     args = [str(binary("sumo"))]
     if traffic.sumocfg is not None:
         args += ["-c", str(traffic.sumocfg)]  # given first: the options below override it
@@ -82,6 +99,9 @@ def sumo_command(
         "--no-step-log", "true",
         "--no-warnings", "true",  # e.g. "entered crossing without registering approach"
         "--duration-log.disable", "true",
-        *config.extra_args,
     ]
-    return args
+    if outputs_prefix is not None:
+        for name in config.outputs:
+            option, ending = SUMO_OUTPUTS[name]
+            args += [option, f"{outputs_prefix}.{ending}"]
+    return [*args, *config.extra_args]

@@ -30,6 +30,8 @@ PATH_WIDTH_M = 0.4
 REGION_LAYER, PATH_LAYER, AGENT_LAYER = 100, 110, 120
 # the view at the start and in the screenshot: this far around the agent [m]
 VIEW_HALF_WIDTH_M = 40.0
+# the view moves to the agent once it is within this fraction of the view's size of an edge
+EDGE_FRACTION = 0.15
 SCREENSHOT_WAIT_S = 10.0  # sumo-gui writes the picture at its next redraw
 
 
@@ -44,18 +46,25 @@ class GuiOverlay:
         self._path_drawn = False
         self._regions: dict[str, tuple[Color, tuple]] = {}  # drawn polygon -> (colour, shape)
 
-    def follow(self, person_id: str, start: Pose) -> None:
-        """Centre the main view on the agent's start and keep it on the agent's person."""
-        gui = self._api.gui
-        self._view = gui.DEFAULT_VIEW
-        half = VIEW_HALF_WIDTH_M
-        gui.setBoundary(self._view, start.x_m - half, start.y_m - half,
-                        start.x_m + half, start.y_m + half)
-        gui.trackVehicle(self._view, person_id)  # persons are tracked as vehicles are
+    def follow(self, start: Pose) -> None:
+        """Centre the main view on the agent's start (:meth:`agent` keeps it in view).
+
+        Not sumo-gui's own tracking of the agent's person: off the roads the person stays on
+        its far-away home edge as far as the GUI's drawing goes, and the view went there."""
+        self._view = self._api.gui.DEFAULT_VIEW
+        self._show_around(start)
         self.agent(start)
 
-    def agent(self, pose: Pose) -> None:
-        """The agent's marker at ``pose``."""
+    def agent(self, pose: Pose, keep_in_view: bool = False) -> None:
+        """The agent's marker at ``pose``; ``keep_in_view``: if it is near the view's edge,
+        the view moves to centre it (the user's zoom stays)."""
+        if keep_in_view and self._view:
+            gui = self._api.gui
+            (x0, y0), (x1, y1) = gui.getBoundary(self._view)
+            margin_x, margin_y = (x1 - x0) * EDGE_FRACTION, (y1 - y0) * EDGE_FRACTION
+            if not (x0 + margin_x < pose.x_m < x1 - margin_x
+                    and y0 + margin_y < pose.y_m < y1 - margin_y):
+                gui.setOffset(self._view, pose.x_m, pose.y_m)
         poi = self._api.poi
         if not self._agent_drawn:
             poi.add(AGENT_POI_ID, pose.x_m, pose.y_m, AGENT_COLOR, poiType="rcr agent",
@@ -107,13 +116,12 @@ class GuiOverlay:
         if path is None or not self._view:
             return None
         path = Path(path).resolve()
+        path.parent.mkdir(parents=True, exist_ok=True)
         partial = path.with_name(f".{path.stem}.partial{path.suffix}")
         partial.unlink(missing_ok=True)
-        gui, half = self._api.gui, VIEW_HALF_WIDTH_M
-        gui.setBoundary(self._view, centre.x_m - half, centre.y_m - half,
-                        centre.x_m + half, centre.y_m + half)
+        self._show_around(centre)
         width, height = self._settings.window_size_px
-        gui.screenshot(self._view, str(partial), width, height)
+        self._api.gui.screenshot(self._view, str(partial), width, height)
         self._api.simulationStep()
         deadline = time.monotonic() + SCREENSHOT_WAIT_S
         while not _complete_png(partial):
@@ -123,6 +131,12 @@ class GuiOverlay:
             time.sleep(0.1)
         os.replace(partial, path)
         return path
+
+
+    def _show_around(self, pose: Pose) -> None:
+        half = VIEW_HALF_WIDTH_M
+        self._api.gui.setBoundary(self._view, pose.x_m - half, pose.y_m - half,
+                                  pose.x_m + half, pose.y_m + half)
 
 
 def _complete_png(path: Path) -> bool:

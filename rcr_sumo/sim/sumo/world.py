@@ -57,7 +57,8 @@ class SumoWorld(UnicycleAgent):
 
     ``net_path`` is the original net (the one ``ground_map`` was rasterised from); SUMO runs
     on its derived copy with the home edge (cached in ``cache_dir``). With ``gui`` it runs
-    in sumo-gui, the same episode step for step.
+    in sumo-gui, the same episode step for step. SUMO writes the outputs
+    ``config.outputs`` asks for to ``outputs_prefix`` + ``.fcd.xml``... (None: none).
     """
 
     def __init__(
@@ -70,6 +71,7 @@ class SumoWorld(UnicycleAgent):
         cache_dir: str | Path | None = None,
         geometry: StreetGeometry | None = None,
         gui: GuiSettings | None = None,
+        outputs_prefix: Path | None = None,
     ):
         self._net_path = Path(net_path)
         self._traffic = traffic
@@ -83,6 +85,7 @@ class SumoWorld(UnicycleAgent):
         self._command = (0.0, 0.0)
         self._speed_mps = 0.0
         self._yaw_rate_radps = 0.0
+        self._outputs_prefix = outputs_prefix  # SUMO's own outputs (SumoConfig.outputs)
         self._simulation = Simulation(gui)
         # what the episode draws in sumo-gui (None without a GUI)
         self.overlay = None if gui is None else GuiOverlay(self._simulation.api, gui)
@@ -113,7 +116,8 @@ class SumoWorld(UnicycleAgent):
         net = home_net(self._net_path, self._cache_dir)
         geometry = self._geometry or StreetGeometry.cached(self._net_path, self._cache_dir)
         self._index = StreetIndex(geometry)
-        self._simulation.start(sumo_command(net.path, self._traffic, self.config))
+        command = sumo_command(net.path, self._traffic, self.config, self._outputs_prefix)
+        self._simulation.start(command)
         try:
             with sumo_errors("SUMO could not add the agent"):
                 self._add_agent(net)
@@ -139,7 +143,7 @@ class SumoWorld(UnicycleAgent):
         self._person.place(self._start, self._pose)
         self._vehicles.subscribe(AGENT_PERSON_ID, self.config.subscription_range_m)
         if self.overlay is not None:
-            self.overlay.follow(AGENT_PERSON_ID, self._start)
+            self.overlay.follow(self._start)
         simulation.step()
         simulation.start_clock()
 
