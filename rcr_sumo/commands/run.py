@@ -134,10 +134,11 @@ def _gui_settings(args: argparse.Namespace):
         return None
     from rcr_sumo.sim.sumo.gui import GuiSettings, gui_program
 
-    gui_program()
     if args.gui_screenshot is not None:
         check_output_file(args.gui_screenshot, "--gui-screenshot")
-    return GuiSettings(screenshot_path=args.gui_screenshot)
+    settings = GuiSettings(screenshot_path=args.gui_screenshot)
+    gui_program()  # a display, and the program
+    return settings
 
 
 def _save_sumocfg(scenario, path: Path, cache_dir: Path) -> int:

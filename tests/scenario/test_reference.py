@@ -36,6 +36,7 @@ def test_the_readme_example_is_a_scenario(tmp_path):
     path.write_text(example)
     scenario = load_scenario(path)
     assert scenario.sumo.extra_args == ("--fcd-output", "fcd.xml")
+    assert scenario.sumo.outputs == ("tripinfo", "summary")
     assert scenario.navigator.crossing.min_gap_s == 2.0
 
 

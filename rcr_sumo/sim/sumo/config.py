@@ -74,8 +74,10 @@ class SumoConfig:
         require_arguments(self, "extra_args")
         unknown = [name for name in self.outputs if name not in SUMO_OUTPUTS]
         known = ", ".join(SUMO_OUTPUTS)
-        require(self, "outputs", not unknown, f"a list of SUMO outputs out of {known}")
-        require(self, "outputs", len(set(self.outputs)) == len(self.outputs), "no name twice")
+        not_one = f" ({unknown[0]!r} is not one)" if unknown else ""
+        require(self, "outputs", not unknown, f"a list of SUMO outputs out of {known}{not_one}")
+        twice = len(set(self.outputs)) != len(self.outputs)
+        require(self, "outputs", not twice, "a list that names each output once")
 
 
 def sumo_command(
