@@ -64,7 +64,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         metavar="PNG",
-        help="with --gui: save sumo-gui's view around the agent at the episode's end here",
+        help="with --gui: save sumo-gui's view around the agent here (at the episode's end, "
+        "or at --gui-screenshot-at)",
+    )
+    parser.add_argument(
+        "--gui-screenshot-at",
+        type=float,
+        default=None,
+        metavar="S",
+        help="with --gui-screenshot: take it S seconds into the episode (its end if sooner)",
     )
     parser.add_argument(
         "--save-sumocfg",
@@ -130,13 +138,18 @@ def _gui_settings(args: argparse.Namespace):
     a display, the program, the screenshot's folder."""
     if args.gui_screenshot is not None and not args.gui:
         raise InputError("--gui-screenshot needs --gui")
+    if args.gui_screenshot_at is not None and args.gui_screenshot is None:
+        raise InputError("--gui-screenshot-at needs --gui-screenshot")
+    if args.gui_screenshot_at is not None and not args.gui_screenshot_at >= 0:
+        raise InputError(f"--gui-screenshot-at must be zero or more, got {args.gui_screenshot_at}")
     if not args.gui:
         return None
     from rcr_sumo.sim.sumo.gui import GuiSettings, gui_program
 
     if args.gui_screenshot is not None:
         check_output_file(args.gui_screenshot, "--gui-screenshot")
-    settings = GuiSettings(screenshot_path=args.gui_screenshot)
+    at_s = args.gui_screenshot_at
+    settings = GuiSettings(screenshot_path=args.gui_screenshot, screenshot_at_s=at_s)
     gui_program()  # a display, and the program
     return settings
 

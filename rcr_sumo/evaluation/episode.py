@@ -328,7 +328,7 @@ class _EpisodeLoop:
             pose = world.agent_pose()
             self._account(pose, step, report)
             if self.view is not None:
-                self.view.update(step, navigator, tuple(self.policy.relaxed), pose)
+                self.view.update(step, world.time_s, navigator, tuple(self.policy.relaxed), pose)
             if report.status is NavigationStatus.REACHED:
                 outcome, reason, steps = Outcome.GOAL_REACHED, "goal reached", step + 1
                 break

@@ -40,9 +40,11 @@ class GuiView:
         self._path_drawn = None
         self._relaxed_drawn: tuple[str, ...] | None = None
 
-    def update(self, step: int, navigator, relaxed: tuple[str, ...], pose) -> None:
-        """Draw the state after ``step``; ``relaxed`` the region names relaxed so far."""
+    def update(self, step: int, time_s: float, navigator, relaxed: tuple[str, ...], pose) -> None:
+        """Draw the state after ``step`` (at episode time ``time_s``); ``relaxed`` the region
+        names relaxed so far. A screenshot asked for at this time is taken at the next step."""
         overlay = self._overlay
+        overlay.collect_screenshot()  # asked for before the step that has just been made
         overlay.agent(pose, keep_in_view=step % VIEW_CHECK_EVERY_STEPS == 0)
         path = navigator.global_path
         if path is not self._path_drawn:
@@ -54,6 +56,8 @@ class GuiView:
         ):
             overlay.regions(self._region_shapes(region_map, set(relaxed)))
             self._relaxed_drawn = relaxed
+        if overlay.screenshot_due(time_s):
+            overlay.ask_screenshot(pose)
 
     def _region_shapes(self, region_map: RegionMap, relaxed: set[str]) -> dict:
         shapes = {}

@@ -35,8 +35,10 @@ class GuiError(SimulationError):
 class GuiSettings:
     """How an episode is shown in sumo-gui (options of ``rcr-sumo run``, not of a scenario)."""
 
-    # the view at the episode's end is saved here (sumo-gui's own screenshot; .png)
+    # the view around the agent is saved here (sumo-gui's own screenshot; .png) ...
     screenshot_path: Path | None = None
+    # ... this many seconds into the episode (None, or an episode that ends sooner: its end)
+    screenshot_at_s: float | None = None
     # sumo-gui must accept traci's connection within this long (a big net loads slowly)
     start_timeout_s: float = 60.0
     # the window's size in pixels (also the screenshot's)
@@ -46,6 +48,10 @@ class GuiSettings:
         shot = self.screenshot_path
         if shot is not None and Path(shot).suffix.lower() != ".png":
             raise GuiError(f"the screenshot must be a .png file, got {str(shot)!r}")
+        at_s = self.screenshot_at_s
+        if at_s is not None and not (at_s >= 0 and shot is not None):
+            raise GuiError(f"a screenshot's time must be zero or more, with a screenshot path; "
+                           f"got {at_s}")
         if not self.start_timeout_s > 0:
             raise GuiError(f"start_timeout_s must be positive, got {self.start_timeout_s}")
         if len(self.window_size_px) != 2 or min(self.window_size_px) < 100:

@@ -45,6 +45,8 @@ class GuiOverlay:
         self._agent_drawn = False
         self._path_drawn = False
         self._regions: dict[str, tuple[Color, tuple]] = {}  # drawn polygon -> (colour, shape)
+        self._pending: tuple[Path, Path] | None = None  # (partial file, path) asked for
+        self._taken = False
 
     def follow(self, start: Pose) -> None:
         """Centre the main view on the agent's start (:meth:`agent` keeps it in view).
@@ -108,21 +110,32 @@ class GuiOverlay:
                 polygon.setColor(name, color)
             self._regions[name] = (color, shape)
 
-    def screenshot(self, centre: Pose) -> Path | None:
-        """Save the view around ``centre`` to the settings' screenshot path, if any (one more
-        SUMO step: sumo-gui draws it then; the episode is over by now). sumo-gui writes a
-        file beside it, renamed once complete: no half-written picture under that name."""
-        path = self._settings.screenshot_path
-        if path is None or not self._view:
-            return None
-        path = Path(path).resolve()
+    def screenshot_due(self, time_s: float) -> bool:
+        """Whether the screenshot asked for at a time is due at episode time ``time_s``."""
+        at_s = self._settings.screenshot_at_s
+        return self._can_ask() and at_s is not None and time_s >= at_s
+
+    def ask_screenshot(self, centre: Pose) -> None:
+        """Ask sumo-gui for the screenshot of the view around ``centre``: it draws it at the
+        next SUMO step (the episode's own: asking changes no step), then :meth:`collect`.
+        It writes a file beside the path, renamed once complete: no half-written picture
+        appears under the path's name."""
+        if not self._can_ask():
+            return
+        path = Path(self._settings.screenshot_path).resolve()
         path.parent.mkdir(parents=True, exist_ok=True)
         partial = path.with_name(f".{path.stem}.partial{path.suffix}")
         partial.unlink(missing_ok=True)
         self._show_around(centre)
-        width, height = self._settings.window_size_px
-        self._api.gui.screenshot(self._view, str(partial), width, height)
-        self._api.simulationStep()
+        self._api.gui.screenshot(self._view, str(partial))  # the view's own size
+        self._pending = (partial, path)
+
+    def collect_screenshot(self) -> Path | None:
+        """After the step that followed :meth:`ask_screenshot`: wait for the picture and give
+        it its name (None if none was asked for)."""
+        if self._pending is None:
+            return None
+        (partial, path), self._pending = self._pending, None
         deadline = time.monotonic() + SCREENSHOT_WAIT_S
         while not _complete_png(partial):
             if time.monotonic() > deadline:
@@ -130,8 +143,21 @@ class GuiOverlay:
                 raise GuiError(f"sumo-gui wrote no screenshot to {path}")
             time.sleep(0.1)
         os.replace(partial, path)
+        self._taken = True
         return path
 
+    def last_screenshot(self, centre: Pose) -> Path | None:
+        """At the episode's end: the screenshot not taken yet, with one more SUMO step to
+        draw it (nothing is recorded after the episode's end)."""
+        self.ask_screenshot(centre)
+        if self._pending is None:
+            return None
+        self._api.simulationStep()
+        return self.collect_screenshot()
+
+    def _can_ask(self) -> bool:
+        has_path = self._settings.screenshot_path is not None
+        return has_path and bool(self._view) and not self._taken and self._pending is None
 
     def _show_around(self, pose: Pose) -> None:
         half = VIEW_HALF_WIDTH_M

@@ -133,7 +133,7 @@ class SumoWorld(UnicycleAgent):
         """With a GUI, the screenshot it was asked for, of the view around the agent."""
         if self.overlay is not None and self._simulation.is_open:
             with sumo_errors("sumo-gui could not save the screenshot"):
-                self.overlay.screenshot(self._pose)
+                self.overlay.last_screenshot(self._pose)
 
     def _add_agent(self, net: HomeNet) -> None:
         simulation = self._simulation
