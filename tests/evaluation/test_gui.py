@@ -166,3 +166,13 @@ def test_eval_says_gui_is_for_run(capsys):
     assert main(["eval", str(GRID_CROSS), "--gui"]) == EXIT_USER_ERROR
     line = _one_error_line(capsys, "eval")
     assert "--gui is for `rcr-sumo run` (one episode)" in line
+
+
+def test_ci_installs_xvfb_and_requires_the_gui_tests():
+    """CI must run the GUI tests, not skip them (as for spin: tests/test_project.py)."""
+    ci_lines = [line.strip() for line in (REPO_ROOT / ".ci" / "run").read_text().splitlines()]
+    assert f"export {REQUIRE_GUI_VARIABLE}=1" in ci_lines
+    installs = " ".join(line for line in ci_lines if "apt-get install" in line or "lib" in line)
+    assert "xvfb" in installs.split() and "libgl1" in installs.split()
+    readme = (REPO_ROOT / "README.md").read_text()
+    assert f"{REQUIRE_GUI_VARIABLE}=1" in readme

@@ -31,13 +31,13 @@ from rcr_sumo.sim.interface import (
 from rcr_sumo.sim.safety import SafetyConfig, SafetyReport, check_safety
 from rcr_sumo.sim.sumo.config import SumoConfig, sumo_command
 from rcr_sumo.sim.sumo.footprints import within
-from rcr_sumo.sim.sumo.gui import GuiSettings
+from rcr_sumo.sim.sumo.gui import GuiError, GuiSettings
 from rcr_sumo.sim.sumo.gui_overlay import GuiOverlay
 from rcr_sumo.sim.sumo.home_net import HomeNet, home_net
 from rcr_sumo.sim.sumo.lane_hold import LaneChangeHold
 from rcr_sumo.sim.sumo.person import AGENT_PERSON_ID, AgentPerson, PlacementRecord
 from rcr_sumo.sim.sumo.signal_phases import SignalState
-from rcr_sumo.sim.sumo.simulation import Simulation, sumo_errors
+from rcr_sumo.sim.sumo.simulation import CONNECTION_LOST, Simulation, sumo_errors
 from rcr_sumo.sim.sumo.street_index import StreetIndex
 from rcr_sumo.sim.sumo.streets import StreetGeometry
 from rcr_sumo.sim.sumo.traffic import TrafficFiles
@@ -105,12 +105,16 @@ class SumoWorld(UnicycleAgent):
         self.start()
         return self
 
-    def __exit__(self, exc_type, *exc_info) -> None:
+    def __exit__(self, exc_type, exc, traceback) -> None:
         try:
             if exc_type is None:  # an episode that ended well: its last view
                 self._save_screenshot()
         finally:
             self.close()
+        if isinstance(exc, CONNECTION_LOST):  # any traci call may be the first to find out
+            raise GuiError(
+                f"sumo-gui went away at t={self.time_s:.1f} s (its window closed?): {exc}"
+            ) from exc
 
     def start(self) -> None:
         net = home_net(self._net_path, self._cache_dir)
