@@ -41,7 +41,7 @@ class GuiSettings:
     screenshot_at_s: float | None = None
     # sumo-gui must accept traci's connection within this long (a big net loads slowly)
     start_timeout_s: float = 60.0
-    # the window's size in pixels (also the screenshot's)
+    # the window's size in pixels (a screenshot is its view's: the window less its menus)
     window_size_px: tuple[int, int] = (1000, 750)
 
     def __post_init__(self) -> None:

@@ -5,8 +5,9 @@ episode starts it with (:func:`.config.sumo_command`), so the options are the ep
 step length, seed, pedestrian model, outputs, extra arguments. The net is the scenario's
 own (the episode runs on a copy with a far-away home edge for the agent, which would only
 shrink the town in the GUI's view), with its polygons (grass, buildings) to be seen. The
-files it names are copied beside it, so the folder is complete on its own. The agent is
-not in it: rcr-sumo drives the agent, a configuration file cannot.
+files it names are copied beside it, so the folder is complete on its own (a user's own
+traffic ``.sumocfg`` is copied too, but not the files that one names). The agent is not in
+it: rcr-sumo drives the agent, a configuration file cannot.
 """
 
 from __future__ import annotations
