@@ -6,7 +6,9 @@ person (:mod:`.person`), and every step moves that person to the pose the world 
 from the navigator's command, so SUMO's vehicles react to it (:mod:`.lane_hold` keeps them
 from changing lanes into it); it reports the vehicles near the agent (:mod:`.vehicles`),
 where they are going (:mod:`.vehicle_routes`) and the pedestrian light of the crossing
-ahead (:mod:`.traffic_lights`). No libsumo here: each part talks to SUMO for its own area.
+ahead (:mod:`.traffic_lights`). No libsumo here: each part talks to SUMO for its own area,
+through the API the :class:`~.simulation.Simulation` hands out: libsumo, or traci to sumo-gui
+when the world is built with ``gui`` settings (then :attr:`SumoWorld.overlay` draws on it).
 """
 
 from __future__ import annotations
@@ -29,11 +31,13 @@ from rcr_sumo.sim.interface import (
 from rcr_sumo.sim.safety import SafetyConfig, SafetyReport, check_safety
 from rcr_sumo.sim.sumo.config import SumoConfig, sumo_command
 from rcr_sumo.sim.sumo.footprints import within
+from rcr_sumo.sim.sumo.gui import GuiError, GuiSettings
+from rcr_sumo.sim.sumo.gui_overlay import GuiOverlay
 from rcr_sumo.sim.sumo.home_net import HomeNet, home_net
 from rcr_sumo.sim.sumo.lane_hold import LaneChangeHold
 from rcr_sumo.sim.sumo.person import AGENT_PERSON_ID, AgentPerson, PlacementRecord
 from rcr_sumo.sim.sumo.signal_phases import SignalState
-from rcr_sumo.sim.sumo.simulation import Simulation, sumo_errors
+from rcr_sumo.sim.sumo.simulation import CONNECTION_LOST, Simulation, sumo_errors
 from rcr_sumo.sim.sumo.street_index import StreetIndex
 from rcr_sumo.sim.sumo.streets import StreetGeometry
 from rcr_sumo.sim.sumo.traffic import TrafficFiles
@@ -52,7 +56,9 @@ class SumoWorld(UnicycleAgent):
             world.step()
 
     ``net_path`` is the original net (the one ``ground_map`` was rasterised from); SUMO runs
-    on its derived copy with the home edge (cached in ``cache_dir``).
+    on its derived copy with the home edge (cached in ``cache_dir``). With ``gui`` it runs
+    in sumo-gui, the same episode step for step. SUMO writes the outputs
+    ``config.outputs`` asks for to ``outputs_prefix`` + ``.fcd.xml``... (None: none).
     """
 
     def __init__(
@@ -64,6 +70,8 @@ class SumoWorld(UnicycleAgent):
         config: SumoConfig = SumoConfig(),  # noqa: B008 (frozen: one shared default is safe)
         cache_dir: str | Path | None = None,
         geometry: StreetGeometry | None = None,
+        gui: GuiSettings | None = None,
+        outputs_prefix: Path | None = None,
     ):
         self._net_path = Path(net_path)
         self._traffic = traffic
@@ -77,7 +85,10 @@ class SumoWorld(UnicycleAgent):
         self._command = (0.0, 0.0)
         self._speed_mps = 0.0
         self._yaw_rate_radps = 0.0
-        self._simulation = Simulation()
+        self._outputs_prefix = outputs_prefix  # SUMO's own outputs (SumoConfig.outputs)
+        self._simulation = Simulation(gui)
+        # what the episode draws in sumo-gui (None without a GUI)
+        self.overlay = None if gui is None else GuiOverlay(self._simulation.api, gui)
         self._lights = TrafficLights(self._simulation)
         self._vehicles = Vehicles(self._simulation)
         self._routes = VehicleRoutes(self._lights)
@@ -94,14 +105,23 @@ class SumoWorld(UnicycleAgent):
         self.start()
         return self
 
-    def __exit__(self, *exc_info) -> None:
-        self.close()
+    def __exit__(self, exc_type, exc, traceback) -> None:
+        try:
+            if exc_type is None:  # an episode that ended well: its last view
+                self._save_screenshot()
+        finally:
+            self.close()
+        if isinstance(exc, CONNECTION_LOST):  # any traci call may be the first to find out
+            raise GuiError(
+                f"sumo-gui went away at t={self.time_s:.1f} s (its window closed?): {exc}"
+            ) from exc
 
     def start(self) -> None:
         net = home_net(self._net_path, self._cache_dir)
         geometry = self._geometry or StreetGeometry.cached(self._net_path, self._cache_dir)
         self._index = StreetIndex(geometry)
-        self._simulation.start(sumo_command(net.path, self._traffic, self.config))
+        command = sumo_command(net.path, self._traffic, self.config, self._outputs_prefix)
+        self._simulation.start(command)
         try:
             with sumo_errors("SUMO could not add the agent"):
                 self._add_agent(net)
@@ -113,6 +133,12 @@ class SumoWorld(UnicycleAgent):
     def close(self) -> None:
         self._simulation.close()
 
+    def _save_screenshot(self) -> None:
+        """With a GUI, the screenshot it was asked for, of the view around the agent."""
+        if self.overlay is not None and self._simulation.is_open:
+            with sumo_errors("sumo-gui could not save the screenshot"):
+                self.overlay.last_screenshot(self._pose)
+
     def _add_agent(self, net: HomeNet) -> None:
         simulation = self._simulation
         simulation.advance(int(round(self.config.warmup_s / self.config.step_length_s)))
@@ -120,6 +146,8 @@ class SumoWorld(UnicycleAgent):
         simulation.advance(1)  # the person departs; only then may it be moved
         self._person.place(self._start, self._pose)
         self._vehicles.subscribe(AGENT_PERSON_ID, self.config.subscription_range_m)
+        if self.overlay is not None:
+            self.overlay.follow(self._start)
         simulation.step()
         simulation.start_clock()
 
