@@ -26,8 +26,9 @@ from rcr_sumo.caches import cache_root
 from rcr_sumo.errors import RcrError
 from rcr_sumo.evaluation.outcome import EpisodeOutcome, episode_id
 from rcr_sumo.ltl import parse
+from rcr_sumo.maps.area import AREA_EDGE_M, area_text, at_open_edge
 from rcr_sumo.maps.nets import NetFiles, read_credit
-from rcr_sumo.maps.rasterise import cache_path, cached_semantic_map, source_digest
+from rcr_sumo.maps.rasterise import cache_path, source_digest
 from rcr_sumo.maps.semantic_map import WALKABLE_CLASSES, Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, StepReport
 from rcr_sumo.recording.crash_note import write_crash_note
@@ -72,7 +73,10 @@ def cached_instances(
 ) -> SemanticMap:
     """``split_instances`` of the net's map, cached beside its raster (seconds on a town)."""
     digest = source_digest(net_files)
-    path = cache_path(net_files, f"instances-{semantic.resolution_m:g}m.npz", cache_dir, digest)
+    area = semantic.metadata.get("area_m")  # an area's instances are cached per area
+    tag = "" if area is None else "-area-" + "_".join(f"{v:.0f}" for v in area)
+    kind = f"instances-{semantic.resolution_m:g}m{tag}.npz"
+    path = cache_path(net_files, kind, cache_dir, digest)
     if path.is_file():
         try:
             cached = SemanticMap.load(path)
@@ -158,10 +162,11 @@ def run_episode(
     ident = episode_id(scenario.name, method, request.episode)
     cache_dir = cache_root(request.cache_dir)
 
-    semantic = cached_semantic_map(scenario.net, scenario.resolution_m, cache_dir)
-    scenario.check_against(semantic)
+    # a small town's whole map, or (a big town) the map of the area around start and goal
+    semantic, start_xy, goal_xy = scenario.episode_map(
+        scenario.town_map(cache_dir), request.episode
+    )
     instances = cached_instances(scenario.net, semantic, cache_dir)
-    start_xy, goal_xy = scenario.endpoints(semantic, request.episode)
     traffic = prepare_traffic(scenario, cache_dir)
     config, sumo = scenario.navigator, scenario.sumo
     # the policy's trial plans are planned as the navigator plans (its robot, its prices)
@@ -302,6 +307,9 @@ class _EpisodeLoop:
         self._decisions_logged = 0
         self._task_logged = None
         self.near_miss_margin_m = safety.near_miss_margin_m
+        # a big town's episode maps only its area (rcr_sumo.maps.area); None: the whole town
+        self.area_m = semantic.metadata.get("area_m")
+        self.town_m = semantic.metadata.get("town_m")
 
     def run(self, time_limit_s: float, progress: ProgressCallback | None) -> dict:
         world, navigator = self.world, self.navigator
@@ -324,6 +332,16 @@ class _EpisodeLoop:
             if report.status in _OUTCOME_OF_STATUS:
                 outcome, steps = _OUTCOME_OF_STATUS[report.status], step + 1
                 reason = f"{report.status.value}: {report.reason}"
+                if self.area_m is not None:
+                    reason += f" (within the episode's area, {area_text(self.area_m)})"
+                break
+            if self._leaving_area(pose):
+                outcome, steps = Outcome.NO_PLAN, step + 1
+                reason = (
+                    f"left its area: the agent reached the edge of the episode's area "
+                    f"({area_text(self.area_m)}), beyond which nothing is mapped; "
+                    "widen [area] margin_factor or min_margin_m"
+                )
                 break
             if self.collisions:
                 outcome, reason, steps = Outcome.COLLISION, "collision with a vehicle", step + 1
@@ -353,6 +371,11 @@ class _EpisodeLoop:
             if math.isinf(self.min_vehicle_distance_m)
             else self.min_vehicle_distance_m,
         }
+
+    def _leaving_area(self, pose) -> bool:
+        if self.area_m is None or self.town_m is None:
+            return False
+        return at_open_edge(pose.x_m, pose.y_m, self.area_m, self.town_m, AREA_EDGE_M)
 
     def _to_goal_m(self, pose) -> float:
         return math.hypot(pose.x_m - self.goal_xy[0], pose.y_m - self.goal_xy[1])

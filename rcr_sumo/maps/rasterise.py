@@ -288,7 +288,7 @@ def rasterise_elements(
     if not elements:
         raise MapError("nothing to rasterise: the net has no lanes, crossings or walking areas")
     if bounds_m is None:
-        bounds_m = _network_bounds(elements, margin_m)
+        bounds_m = network_bounds(elements, margin_m)
     grid = Grid.covering(bounds_m, resolution_m)
     labels = np.full((grid.rows, grid.cols), Label.UNKNOWN, dtype=np.uint8)
     segments = np.full((grid.rows, grid.cols), -1, dtype=np.int32)
@@ -310,7 +310,7 @@ def rasterise_elements(
     )
 
 
-def _network_bounds(
+def network_bounds(
     elements: list[MapElement], margin_m: float
 ) -> tuple[float, float, float, float]:
     network = [e for e in elements if not e.segment_key.startswith("poly:")] or elements

@@ -43,6 +43,7 @@ def table_configs(scenario: Scenario) -> dict[str, Any]:
         "traffic": scenario.traffic.random,
         "agent": tables.AgentTable(scenario.start_xy_m, scenario.goal_xy_m),
         "agent.sample": scenario.sampling,
+        "area": scenario.area,
         "sensor": navigator.sensor,
         "robot": navigator.dwa,
         "task": tables.TaskTable(scenario.task, scenario.propositions),

@@ -37,6 +37,7 @@ from rcr_sumo.scenario.forms import (
 from rcr_sumo.scenario.model import Scenario, TrafficSpec
 from rcr_sumo.scenario.tables import (
     AGENT,
+    AREA,
     COST_MAP,
     CROSSING,
     MANHATTAN_AXES,
@@ -107,6 +108,7 @@ def read_scenario(path: Path, data: Mapping[str, Any]) -> Scenario:
         start_xy_m=start,
         goal_xy_m=goal,
         sampling=sampling,
+        area=read_table(*_part(root, data, "area"), AREA),
         propositions=task.propositions,
         raw=data,
     )

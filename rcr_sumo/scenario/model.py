@@ -14,13 +14,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import shapely
 from scipy import ndimage
 
 from rcr_sumo.errors import RcrError, ScenarioError
 from rcr_sumo.ltl import to_buchi
+from rcr_sumo.maps.area import AreaConfig
 from rcr_sumo.maps.nets import NetFiles
 from rcr_sumo.maps.rasterise import cached_semantic_map
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.maps.town import TownMap
 from rcr_sumo.navigator import NavigatorConfig
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.scenario.tables import EndpointSampling
@@ -64,6 +67,7 @@ class Scenario:
     start_xy_m: tuple[float, float] | None = None
     goal_xy_m: tuple[float, float] | None = None
     sampling: EndpointSampling | None = None
+    area: AreaConfig = AreaConfig()  # what part of a big town an episode maps
     propositions: tuple[str, ...] = ()  # the task's declared propositions
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)  # the file as read
 
@@ -132,21 +136,65 @@ class Scenario:
         except RcrError as error:
             raise ScenarioError(f"{self.path}: scenario.net: {error}") from None
 
+    def town_map(self, cache_dir: Path | None = None) -> TownMap:
+        """The net's ground for episodes (whole, or by area in a big town); a net that
+        cannot be read is this scenario's error."""
+        try:
+            return TownMap(self.net, self.resolution_m, self.area, cache_dir)
+        except RcrError as error:
+            raise ScenarioError(f"{self.path}: scenario.net: {error}") from None
+
+    def episode_map(
+        self, town: TownMap, episode: int = 0
+    ) -> tuple[SemanticMap, tuple[float, float], tuple[float, float]]:
+        """Episode ``episode``'s map (the whole town's, or its area's), start and goal,
+        checked as :meth:`check_against` checks them."""
+        try:
+            if town.whole:
+                semantic = town.whole_map()
+                self.check_against(semantic)
+                start, goal = self.endpoints(semantic, episode)
+                return semantic, start, goal
+            start, goal = self._endpoints_in_town(town, episode)
+            semantic = town.episode_map(start, goal)
+        except ScenarioError:
+            raise
+        except RcrError as error:
+            raise ScenarioError(f"{self.path}: scenario.net: {error}") from None
+        self.check_against(semantic)
+        return semantic, start, goal
+
+    def _endpoints_in_town(self, town: TownMap, episode: int):
+        if self.sampling is None:
+            return self.start_xy_m, self.goal_xy_m
+        rng = np.random.default_rng([self.sampling.seed, episode])
+        return sample_start_goal_in_town(
+            town,
+            rng,
+            self.sampling.min_distance_m,
+            self.sampling.max_distance_m,
+            clearance_m=self.navigator.dwa.robot_radius_m,
+        )
+
     def check_on_map(
         self, episodes: tuple[int, ...] = (0,), cache_dir: Path | None = None
     ) -> SemanticMap:
         """Every check that needs the map, in the caller's process before any worker:
         the net reads, start and goal are on walkable ground the task allows, and the
-        sampler finds endpoints for ``episodes``."""
-        semantic = self.semantic_map(cache_dir)
-        self.check_against(semantic)
+        sampler finds endpoints for ``episodes``. Returns the first episode's map."""
+        town = self.town_map(cache_dir)
+        if town.whole:  # one map: read (and checked) once
+            self.check_against(self.semantic_map(cache_dir))
+        maps = []
         for episode in episodes:
             try:
-                self.endpoints(semantic, episode)
+                maps.append(self.episode_map(town, episode)[0])
             except ScenarioError as error:
+                if self.sampling is None:
+                    raise
                 where = f"{self.path}: agent.sample, episode {episode}"
                 raise ScenarioError(f"{where}: {error}") from None
-        return semantic
+        return maps[0]
 
 
 def sample_start_goal(
@@ -176,3 +224,72 @@ def sample_start_goal(
     raise ScenarioError(
         f"no two sidewalk points {min_distance_m:g}-{max_distance_m:g} m apart were found"
     )
+
+
+def sample_start_goal_in_town(
+    town: TownMap,
+    rng: np.random.Generator,
+    min_distance_m: float,
+    max_distance_m: float,
+    clearance_m: float = 0.3,
+    attempts: int = 50,
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """:func:`sample_start_goal` in a big town, without rasterising it whole.
+
+    The start is a point drawn uniformly on the town's sidewalk area (a sidewalk element
+    by its area, then a point in it), moved to the nearest sidewalk cell with
+    ``clearance_m`` around it; the goal is drawn as :func:`sample_start_goal` draws it,
+    among such cells ``min_distance_m``-``max_distance_m`` from the start, on the map of
+    a window that holds all of them.
+    """
+    sidewalks = town.sidewalk_elements()
+    if not sidewalks:
+        raise ScenarioError("the map has no sidewalk wide enough to place the agent on")
+    weights = np.array([element.geometry.area for element in sidewalks])
+    weights /= weights.sum()
+    # cells within max_distance_m of a start within SNAP_M of the point, and the erosion's
+    # reach, all inside the window
+    reach_m = max_distance_m + clearance_m + _SNAP_M + 2 * town.resolution_m
+    for _ in range(attempts):
+        px, py = _point_in(sidewalks[int(rng.choice(len(sidewalks), p=weights))], rng)
+        window = town.map_of((px - reach_m, py - reach_m, px + reach_m, py + reach_m))
+        x, y = _placeable_cells(window, clearance_m)
+        if len(x) == 0:
+            continue
+        start = int(np.argmin(np.hypot(x - px, y - py)))
+        if math.hypot(x[start] - px, y[start] - py) > _SNAP_M:
+            continue  # a sidewalk too narrow to stand on here: draw again
+        distance = np.hypot(x - x[start], y - y[start])
+        choices = np.nonzero((distance >= min_distance_m) & (distance <= max_distance_m))[0]
+        if len(choices):
+            goal = int(choices[rng.integers(len(choices))])
+            return (float(x[start]), float(y[start])), (float(x[goal]), float(y[goal]))
+    raise ScenarioError(
+        f"no two sidewalk points {min_distance_m:g}-{max_distance_m:g} m apart were found"
+    )
+
+
+_SNAP_M = 3.0  # a drawn start this far from ground the agent fits on is drawn again
+
+
+def _placeable_cells(semantic: SemanticMap, clearance_m: float):
+    """Centres of the sidewalk cells with ``clearance_m`` of sidewalk around them."""
+    sidewalk = semantic.labels == Label.SIDEWALK
+    radius_cells = max(int(math.ceil(clearance_m / semantic.resolution_m)), 0)
+    if radius_cells:
+        sidewalk = ndimage.binary_erosion(sidewalk, iterations=radius_cells)
+    rows, cols = np.nonzero(sidewalk)
+    return semantic.cell_centre(rows, cols)
+
+
+def _point_in(element, rng: np.random.Generator) -> tuple[float, float]:
+    """A point drawn uniformly in an element's area (rejection in its bounding box)."""
+    geometry = element.geometry
+    xmin, ymin, xmax, ymax = geometry.bounds
+    for _ in range(20):
+        x, y = rng.uniform(xmin, xmax, 64), rng.uniform(ymin, ymax, 64)
+        inside = np.flatnonzero(shapely.contains_xy(geometry, x, y))
+        if len(inside):
+            return float(x[inside[0]]), float(y[inside[0]])
+    point = geometry.representative_point()  # a sliver: any point of it will do
+    return point.x, point.y

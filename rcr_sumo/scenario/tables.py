@@ -21,6 +21,7 @@ from rcr_sumo.errors import (
     require_positive,
 )
 from rcr_sumo.ltl import parse
+from rcr_sumo.maps.area import AreaConfig
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.navigator import NavigatorConfig
 from rcr_sumo.planning.crossing import CrossingConfig
@@ -177,6 +178,11 @@ AGENT = TableSpec("agent", AgentTable, "the agent's fixed start and goal")
 SAMPLE = TableSpec(
     "agent.sample", EndpointSampling, "instead of fixed points: sampled on sidewalks"
 )
+AREA = TableSpec(
+    "area",
+    AreaConfig,
+    "the part of a big town an episode maps: start and goal's box and a margin",
+)
 SENSOR = TableSpec(
     "sensor", SensorConfig, "the semantic LiDAR; unseen ground is planned through"
 )
@@ -244,6 +250,7 @@ TABLES = (
     TRAFFIC,
     AGENT,
     SAMPLE,
+    AREA,
     SENSOR,
     ROBOT,
     TASK,
