@@ -1,10 +1,12 @@
 """Benchmark: a whole episode (navigator + SUMO + logging) against SUMO alone, same run.
 
-    python tools/bench_episode.py [--scenario scenarios/downtown.toml] [--duration 300]
+    python tools/bench_episode.py [--scenario scenarios/downtown.toml ...] [--duration 300]
                                   [--episodes 0 1 2] [--repeats 1]
                                   [--floor] [--floor-busy-ms MS]
 
-Each run is a worker process of its own (peak memory is the worker's). The episode runs
+Each run is a worker process of its own (peak memory is the worker's). Several
+``--scenario`` files are measured one after the other in one run, a row per episode each
+(a big town against downtown, issue 21). The episode runs
 until the goal or ``--duration`` simulated seconds; SUMO alone then steps the same traffic
 for the same simulated time. The ratio of the stepping loops' wall (and CPU) times is the
 agent's overhead: planning, sensing, the DWA, moving the person, reading vehicles, the
@@ -100,7 +102,7 @@ def _net_line(text: str) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="scenarios/downtown.toml")
+    parser.add_argument("--scenario", nargs="+", default=["scenarios/downtown.toml"])
     parser.add_argument("--duration", type=float, default=300.0)
     parser.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument(
@@ -119,6 +121,7 @@ def main() -> None:
     if args.repeats < 1:
         parser.error("--repeats must be at least 1")
     head = [
+        "scenario",
         "episode",
         "outcome",
         "simulated [s]",
@@ -129,6 +132,7 @@ def main() -> None:
         "ratio wall",
         "ratio CPU",
         "ms/step agent",
+        "ms/step episode",
         "peak RSS [MiB]",
     ]
     if args.floor or args.floor_busy_ms is not None:
@@ -138,10 +142,14 @@ def main() -> None:
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     with tempfile.TemporaryDirectory() as tmp:
-        scenario_path = with_time_limit(args.scenario, args.duration, Path(tmp))
-        for episode in args.episodes:
-            cells = _episode_cells(args, scenario_path, episode, Path(tmp) / f"e{episode}")
-            print("| " + " | ".join(cells) + " |")
+        for number, scenario in enumerate(args.scenario):
+            folder = Path(tmp) / f"s{number}"
+            folder.mkdir()
+            scenario_path = with_time_limit(scenario, args.duration, folder)
+            name = load_scenario(scenario_path).name
+            for episode in args.episodes:
+                cells = _episode_cells(args, scenario_path, episode, folder / f"e{episode}")
+                print("| " + " | ".join([name, *cells]) + " |", flush=True)
 
 
 def _episode_cells(args, scenario_path: str, episode: int, folder: Path) -> list[str]:
@@ -193,6 +201,7 @@ def _episode_cells(args, scenario_path: str, episode: int, folder: Path) -> list
         f"{outcome.loop_wall_s / alone.wall_s:.2f}",
         f"{min(r.value.loop_cpu_s for r in episodes) / min(a.cpu_s for a in alones):.2f}",
         f"{agent_ms:.2f}",
+        f"{outcome.loop_wall_s / steps * 1000:.2f}",
         f"{max(ran.peak_rss_mib for ran in episodes):.0f}",
     ]
     if floor:

@@ -25,6 +25,7 @@ from rcr_sumo.maps.area import (
     AreaConfig,
     Bounds,
     area_km2,
+    area_text,
     clip,
     contains,
     episode_area,
@@ -44,6 +45,10 @@ from rcr_sumo.maps.rasterise import (
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 
 ELEMENTS_FORMAT = 1
+# An episode's area (or a sampling window) of more cells than this is refused: 40 million
+# cells (10 km2 at 0.5 m) is some 200 MB of labels and segments before its instances and
+# regions, far beyond any pair's neighbourhood (a 400 m pair's area is about 1.3 km2).
+MAX_AREA_CELLS = 40_000_000
 
 
 class TownMap:
@@ -80,8 +85,9 @@ class TownMap:
         if self.whole:
             return self.whole_map()
         area = episode_area(start_xy_m, goal_xy_m, self.config)
-        if contains(area, self.town_bounds()):
-            return self.whole_map()
+        town = self.town_bounds()
+        if contains(area, town) and self._cells(town) <= MAX_AREA_CELLS:
+            return self.whole_map()  # (a town too big for that refuses the area below)
         return self.area_map(area)
 
     def area_map(self, area: Bounds) -> SemanticMap:
@@ -102,6 +108,14 @@ class TownMap:
     def map_of(self, bounds: Bounds) -> SemanticMap:
         """The ground within ``bounds`` (cut to the town's map), rasterised now."""
         bounds = clip(bounds, self.town_bounds())
+        cells = self._cells(bounds)
+        if cells > MAX_AREA_CELLS:
+            raise MapError(
+                f"the area to map ({area_text(bounds)}, {area_km2(bounds):.1f} km2) is "
+                f"{cells / 1e6:.0f} million cells at {self.resolution_m:g} m, more than the "
+                f"{MAX_AREA_CELLS / 1e6:.0f} million an episode maps: place start and goal "
+                "nearer each other, or lower [area] margin_factor"
+            )
         elements = self.elements()
         lo_x, lo_y, hi_x, hi_y = self._element_bounds.T
         near = (hi_x >= bounds[0]) & (lo_x <= bounds[2]) & (hi_y >= bounds[1]) & (lo_y <= bounds[3])
@@ -117,6 +131,9 @@ class TownMap:
         if not chosen:
             raise MapError(f"{self.net_files.name}: nothing is mapped within {bounds}")
         return rasterise_elements(chosen, self.resolution_m, bounds_m=bounds, metadata=metadata)
+
+    def _cells(self, bounds: Bounds) -> float:
+        return area_km2(bounds) * 1e6 / self.resolution_m**2
 
     def town_bounds(self) -> Bounds:
         """The whole map's bounds (what :func:`rasterise_net` would cover)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -149,20 +150,42 @@ class Scenario:
     ) -> tuple[SemanticMap, tuple[float, float], tuple[float, float]]:
         """Episode ``episode``'s map (the whole town's, or its area's), start and goal,
         checked as :meth:`check_against` checks them."""
-        try:
-            if town.whole:
-                semantic = town.whole_map()
-                self.check_against(semantic)
-                start, goal = self.endpoints(semantic, episode)
-                return semantic, start, goal
-            start, goal = self._endpoints_in_town(town, episode)
-            semantic = town.episode_map(start, goal)
-        except ScenarioError:
-            raise
+        try:  # the net itself (read once, then cached)
+            whole = town.whole_map() if town.whole else None
+            town_m = whole.bounds_m if whole is not None else town.town_bounds()
         except RcrError as error:
             raise ScenarioError(f"{self.path}: scenario.net: {error}") from None
+        if whole is not None:
+            self.check_against(whole)
+            with self._about_endpoints(episode):
+                start, goal = self.endpoints(whole, episode)
+            return whole, start, goal
+        self._check_in_town(town_m)
+        with self._about_endpoints(episode):
+            start, goal = self._endpoints_in_town(town, episode)
+            semantic = town.episode_map(start, goal)  # an area too big to map: said here
         self.check_against(semantic)
         return semantic, start, goal
+
+    @contextmanager
+    def _about_endpoints(self, episode: int):
+        """An error in finding (or mapping around) the endpoints, as the scenario's: which
+        table, which episode."""
+        try:
+            yield
+        except RcrError as error:
+            where = f"agent.sample, episode {episode}" if self.sampling is not None else "agent"
+            raise ScenarioError(f"{self.path}: {where}: {error}") from None
+
+    def _check_in_town(self, town_m: tuple[float, float, float, float]) -> None:
+        """Fixed endpoints must lie in the town (in a big town, before any map is made)."""
+        xmin, ymin, xmax, ymax = town_m
+        for key, xy in (("agent.start_xy_m", self.start_xy_m), ("agent.goal_xy_m", self.goal_xy_m)):
+            if xy is not None and not (xmin <= xy[0] <= xmax and ymin <= xy[1] <= ymax):
+                raise ScenarioError(
+                    f"{self.path}: {key} = {list(xy)} is off the map "
+                    f"(x {xmin:.0f}..{xmax:.0f}, y {ymin:.0f}..{ymax:.0f})"
+                )
 
     def _endpoints_in_town(self, town: TownMap, episode: int):
         if self.sampling is None:
@@ -183,17 +206,7 @@ class Scenario:
         the net reads, start and goal are on walkable ground the task allows, and the
         sampler finds endpoints for ``episodes``. Returns the first episode's map."""
         town = self.town_map(cache_dir)
-        if town.whole:  # one map: read (and checked) once
-            self.check_against(self.semantic_map(cache_dir))
-        maps = []
-        for episode in episodes:
-            try:
-                maps.append(self.episode_map(town, episode)[0])
-            except ScenarioError as error:
-                if self.sampling is None:
-                    raise
-                where = f"{self.path}: agent.sample, episode {episode}"
-                raise ScenarioError(f"{where}: {error}") from None
+        maps = [self.episode_map(town, episode)[0] for episode in episodes]
         return maps[0]
 
 
