@@ -4,11 +4,12 @@ per area, sampling without the whole map, and the edge of the area ending an epi
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from rcr_sumo.errors import ConfigError
+from rcr_sumo.errors import ConfigError, MapError, ScenarioError
 from rcr_sumo.evaluation.episode import CommandReplay, _EpisodeLoop
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps import town as town_module
@@ -17,11 +18,14 @@ from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.maps.town import TownMap
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.relaxation.policies import RelaxationPolicy
+from rcr_sumo.scenario import load_scenario
 from rcr_sumo.scenario.model import sample_start_goal_in_town
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.kinematic import KinematicWorld
 from rcr_sumo.sim.safety import SafetyConfig, check_safety
 from tests.conftest import shipped_net_files
+
+REPO = Path(__file__).resolve().parents[2]
 
 # Areas small enough that the 321 m grid town is mapped by part, not whole.
 BY_AREA = AreaConfig(whole_town_max_km2=0.0, margin_factor=0.5, min_margin_m=40.0)
@@ -157,3 +161,35 @@ def test_an_agent_at_the_edge_of_its_area_ends_the_episode_with_that_reason():
     walk_west = CommandReplay(world, task, [(1.0, 0.0)] * 20)
     loop = _EpisodeLoop(world, walk_west, policy, part, None, (45.0, 50.0), SafetyConfig())
     assert str(loop.run(5.0, None)["outcome"]) == "time limit"
+
+
+def _grid_by_area(tmp_path, agent: str) -> Path:
+    """grid-cross with its endpoints replaced and the grid town mapped by area."""
+    text = (REPO / "scenarios" / "grid-cross.toml").read_text()
+    text = text.replace('net = "../nets/grid"', f'net = "{REPO / "nets" / "grid"}"')
+    text = text.replace("[agent]\nstart_xy_m = [40.0, 95.8]\ngoal_xy_m = [125.0, 104.2]", agent)
+    text += "\n[area]\nwhole_town_max_km2 = 0\nmargin_factor = 0.5\nmin_margin_m = 40\n"
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_scenario_in_a_town_mapped_by_area_checks_and_maps_its_episodes(tmp_path):
+    sampled = "[agent.sample]\nseed = 3\nmin_distance_m = 60\nmax_distance_m = 100"
+    scenario = load_scenario(_grid_by_area(tmp_path, sampled))
+    semantic = scenario.check_on_map(episodes=(0, 1), cache_dir=tmp_path / "cache")
+    assert "area_m" in semantic.metadata
+    again, start, goal = scenario.episode_map(scenario.town_map(tmp_path / "cache"), 0)
+    assert again.metadata["area_m"] == semantic.metadata["area_m"]
+    assert 60 <= math.dist(start, goal) <= 100
+    off = "[agent]\nstart_xy_m = [40.0, 95.8]\ngoal_xy_m = [900.0, 104.2]"
+    scenario = load_scenario(_grid_by_area(tmp_path, off))
+    with pytest.raises(ScenarioError, match=r"agent.goal_xy_m = \[900.0, 104.2\] is off the map"):
+        scenario.check_on_map(cache_dir=tmp_path / "cache")
+
+
+def test_an_area_of_more_cells_than_an_episode_maps_is_refused(tmp_path, monkeypatch):
+    town = TownMap(shipped_net_files("grid"), 0.5, BY_AREA, tmp_path)
+    monkeypatch.setattr(town_module, "MAX_AREA_CELLS", 10_000)
+    with pytest.raises(MapError, match="million an episode maps: place start and goal nearer"):
+        town.episode_map((120.0, 130.0), (180.0, 160.0))
