@@ -72,6 +72,7 @@ class TownMap:
         self.whole = box_m is None or area_km2(box_m) <= config.whole_town_max_km2
         self._elements: list[MapElement] | None = None
         self._element_bounds: np.ndarray | None = None
+        self._town_bounds: Bounds | None = None
 
     # --- maps -----------------------------------------------------------------------------
     def whole_map(self) -> SemanticMap:
@@ -117,7 +118,7 @@ class TownMap:
                 "nearer each other, or lower [area] margin_factor"
             )
         elements = self.elements()
-        lo_x, lo_y, hi_x, hi_y = self._element_bounds.T
+        lo_x, lo_y, hi_x, hi_y = self._element_bounds.T  # (per element, read once)
         near = (hi_x >= bounds[0]) & (lo_x <= bounds[2]) & (hi_y >= bounds[1]) & (lo_y <= bounds[3])
         chosen = [elements[i] for i in np.flatnonzero(near)]  # net order kept
         metadata = {
@@ -137,7 +138,9 @@ class TownMap:
 
     def town_bounds(self) -> Bounds:
         """The whole map's bounds (what :func:`rasterise_net` would cover)."""
-        return network_bounds(self.elements(), DEFAULT_MARGIN_M)
+        if self._town_bounds is None:
+            self._town_bounds = network_bounds(self.elements(), DEFAULT_MARGIN_M)
+        return self._town_bounds
 
     # --- the net's elements, cached ----------------------------------------------------------
     def elements(self) -> list[MapElement]:
