@@ -148,13 +148,37 @@ def dynamic_window(state: RobotState, config: DwaConfig) -> tuple[float, float, 
 
 def sample_window(state: RobotState, config: DwaConfig) -> tuple[np.ndarray, np.ndarray]:
     """Flat arrays of sampled (v, omega); always includes the current yaw rate clipped and 0."""
-    v_lo, v_hi, w_lo, w_hi = dynamic_window(state, config)
-    speeds = np.linspace(v_lo, v_hi, config.speed_samples)
-    yaw_rates = np.linspace(w_lo, w_hi, config.yaw_rate_samples)
-    if w_lo < 0 < w_hi:  # driving straight must be a candidate
-        yaw_rates = np.append(yaw_rates, 0.0)
+    speeds, yaw_rates = window_axes(state, config)
     v, w = np.meshgrid(speeds, yaw_rates, indexing="ij")
     return v.ravel(), w.ravel()
+
+
+def window_axes(state: RobotState, config: DwaConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled speeds and yaw rates: the samples are every pair of them, speed major."""
+    v_lo, v_hi, w_lo, w_hi = dynamic_window(state, config)
+    speeds = evenly_spaced(v_lo, v_hi, config.speed_samples)
+    straight = w_lo < 0 < w_hi  # driving straight must be a candidate
+    yaw_rates = evenly_spaced(w_lo, w_hi, config.yaw_rate_samples, extra_zeros=int(straight))
+    return speeds, yaw_rates
+
+
+def evenly_spaced(start: float, stop: float, num: int, extra_zeros: int = 0) -> np.ndarray:
+    """``np.linspace(start, stop, num)`` (num >= 2) and ``extra_zeros`` zeros after it, by
+    linspace's own arithmetic (numpy 2's), the same bits without its argument handling
+    (which cost more than the rest of a DWA step's sampling; a test compares the two)."""
+    div = num - 1
+    delta = stop - start
+    step = delta / div
+    y = np.arange(num + extra_zeros, dtype=float)
+    if step == 0:  # linspace's way around denormal steps
+        y /= div
+        y *= delta
+    else:
+        y *= step
+    y += start
+    y[div] = stop
+    y[num:] = 0.0
+    return y
 
 
 def predict_trajectories(
@@ -170,6 +194,66 @@ def predict_trajectories(
     return x, y, yaw
 
 
+# The DWA's own rollouts are computed step major, (steps, samples), with the same terms
+# summed in the same order as predict_trajectories' and predict_braking's (the same bits;
+# tests/planning/test_dwa.py checks it), and far cheaper: the headings depend on the yaw
+# rate alone, so their cosines and sines are taken once per yaw rate (22 columns, not 198),
+# and the running sums over the steps add whole rows at a time (numpy's cumsum adds one
+# element at a time: four times the whole DWA step's target on this machine's numpy).
+
+
+def rollout_moves(
+    state: RobotState, speeds: np.ndarray, yaw_rates: np.ndarray, config: DwaConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each step's move (dx, dy) of :func:`predict_trajectories`, (steps, 2, samples), for
+    every pair of ``speeds`` x ``yaw_rates`` (speed major, as :func:`sample_window` orders
+    them), and the final yaw per yaw rate."""
+    t = np.arange(1, config.steps + 1) * config.dt_s
+    yaw = state.yaw_rad + t[:, None] * yaw_rates[None, :]
+    yaw_start = yaw - yaw_rates[None, :] * config.dt_s
+    return _moves(speeds[None, :], yaw_start, config.dt_s), yaw[-1]
+
+
+def braking_moves(
+    state: RobotState, speeds: np.ndarray, yaw_rates: np.ndarray, config: DwaConfig
+) -> np.ndarray:
+    """Each step's move of :func:`predict_braking`, (steps, 2, samples), for every pair of
+    ``speeds`` x ``yaw_rates``: the speeds over the steps depend on the speed alone, the
+    headings on the yaw rate."""
+    v = np.concatenate([speeds[:, None], _braking_speeds(speeds, config)], axis=1)
+    w = np.concatenate([yaw_rates[:, None], _braking_yaw_rates(yaw_rates, config)], axis=1)
+    dt = config.dt_s
+    yaw_start = state.yaw_rad + np.concatenate(
+        [np.zeros((len(yaw_rates), 1)), np.cumsum(w[:, :-1] * dt, axis=1)], axis=1
+    )
+    return _moves(v.T, yaw_start.T, dt)
+
+
+def _moves(speed: np.ndarray, yaw_start: np.ndarray, dt: float) -> np.ndarray:
+    """speed * cos(yaw) * dt and speed * sin(yaw) * dt, (steps, 2, speeds * yaw rates), of
+    every speed column (1 or steps, speeds) with every heading column (steps, yaw rates)."""
+    steps = yaw_start.shape[0]
+    moves = np.empty((steps, 2, speed.shape[1], yaw_start.shape[1]))
+    moves[:, 0] = speed[:, :, None] * np.cos(yaw_start)[:, None, :] * dt
+    moves[:, 1] = speed[:, :, None] * np.sin(yaw_start)[:, None, :] * dt
+    return moves.reshape(steps, 2, -1)
+
+
+def positions(state: RobotState, *moves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x and y (steps, samples) along each run of ``moves`` (steps, 2, samples), one after
+    the other along the steps: the robot's position plus the running sum of the moves, as
+    ``state.x_m + np.cumsum(dx, axis=...)`` gives it, bit for bit."""
+    sums = np.concatenate(moves)
+    rows = list(sums)
+    start = 0
+    for run in moves:
+        add = np.add
+        for row, previous in zip(rows[start + 1 : start + len(run)], rows[start:], strict=False):
+            add(row, previous, out=row)
+        start += len(run)
+    return state.x_m + sums[:, 0], state.y_m + sums[:, 1]
+
+
 def braking_profile(
     speed_mps: np.ndarray, yaw_rate_radps: np.ndarray, config: DwaConfig
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -179,14 +263,24 @@ def braking_profile(
     per step; the first column is the first braking step. The fallback brake of
     :func:`dwa_control` (and the navigator's stop) follow exactly this profile.
     """
+    return _braking_speeds(speed_mps, config), _braking_yaw_rates(yaw_rate_radps, config)
+
+
+def _braking_steps(config: DwaConfig) -> np.ndarray:
     steps = int(math.ceil(config.max_speed_mps / (config.max_accel_mps2 * config.dt_s))) + 1
-    k = np.arange(1, steps + 1)[None, :]
-    v = np.maximum(
+    return np.arange(1, steps + 1)[None, :]
+
+
+def _braking_speeds(speed_mps: np.ndarray, config: DwaConfig) -> np.ndarray:
+    k = _braking_steps(config)
+    return np.maximum(
         config.min_speed_mps, speed_mps[:, None] - config.max_accel_mps2 * config.dt_s * k
     )
-    dw = config.max_yaw_accel_radps2 * config.dt_s * k
-    w = np.sign(yaw_rate_radps)[:, None] * np.maximum(0.0, np.abs(yaw_rate_radps)[:, None] - dw)
-    return v, w
+
+
+def _braking_yaw_rates(yaw_rate_radps: np.ndarray, config: DwaConfig) -> np.ndarray:
+    dw = config.max_yaw_accel_radps2 * config.dt_s * _braking_steps(config)
+    return np.sign(yaw_rate_radps)[:, None] * np.maximum(0.0, np.abs(yaw_rate_radps)[:, None] - dw)
 
 
 def predict_braking(
@@ -208,9 +302,15 @@ def predict_braking(
 def moving_obstacle_clearance(
     x: np.ndarray, y: np.ndarray, obstacles: Sequence[Circle], config: DwaConfig
 ) -> np.ndarray:
-    """Per rollout, the smallest gap [m] between the robot's and any obstacle's circle."""
+    """Per rollout (x, y: samples, steps), the smallest gap [m] between the robot's and any
+    obstacle's circle."""
     if not obstacles:
         return np.full(x.shape[0], np.inf)
+    return _clearance(x.T, y.T, *_obstacle_futures(obstacles, config), config)
+
+
+def _obstacle_futures(obstacles: Sequence[Circle], config: DwaConfig):
+    """Where each obstacle is at the rollouts' times, x and y (steps, obstacles), and radii."""
     ox = np.array([o.x_m for o in obstacles])
     oy = np.array([o.y_m for o in obstacles])
     ovx = np.array([o.vx_mps for o in obstacles])
@@ -222,9 +322,51 @@ def moving_obstacle_clearance(
     for i, o in enumerate(obstacles):
         if o.future_xy_m is not None:
             future_x[:, i], future_y[:, i] = o.future_xy_m[:, 0], o.future_xy_m[:, 1]
-    gap = np.hypot(x[:, :, None] - future_x[None], y[:, :, None] - future_y[None])
-    gap -= radius[None, None, :] + config.robot_radius_m
-    return gap.min(axis=(1, 2))
+    return future_x, future_y, radius
+
+
+def _clearance(x, y, future_x, future_y, radius, config: DwaConfig) -> np.ndarray:
+    """Per rollout (x, y: steps, samples), the smallest gap [m] to any obstacle. The
+    nearest approach of each obstacle is taken before its radii are subtracted: rounding
+    keeps the order of numbers, so this is the same minimum as subtracting first."""
+    if future_x.shape[1] == 0:
+        return np.full(x.shape[1], np.inf)
+    centres = np.hypot(x[:, :, None] - future_x[:, None, :], y[:, :, None] - future_y[:, None, :])
+    return (centres.min(axis=0) - (radius[None, :] + config.robot_radius_m)).min(axis=1)
+
+
+def _may_matter(state: RobotState, top_speed_mps: float, futures, config: DwaConfig):
+    """Per obstacle, False where no rollout can come within what the DWA looks at (the
+    safety margin, the obstacle influence) at any step: the robot is then at most
+    ``top_speed * t`` from where it stands. Such an obstacle changes no clearance that
+    counts (the clearance only enters through ``> safety_margin`` and through closeness,
+    which is 0 beyond the influence), so it is left out; 1 mm spare covers rounding."""
+    future_x, future_y, radius = futures
+    reach_m = np.arange(1, config.steps + 1) * config.dt_s * top_speed_mps
+    apart_m = np.hypot(future_x - state.x_m, future_y - state.y_m) - reach_m[:, None]
+    lowest_gap_m = apart_m.min(axis=0) - radius - config.robot_radius_m
+    return lowest_gap_m <= max(config.safety_margin_m, config.obstacle_influence_m) + 1e-3
+
+
+@dataclass(frozen=True)
+class ScoredSamples:
+    """One DWA step's sampled commands, every pair of ``speed_axis`` x ``yaw_rate_axis``
+    (speed major, as :func:`sample_window` orders them), and what the step made of them."""
+
+    speed_axis: np.ndarray
+    yaw_rate_axis: np.ndarray
+    x_m: np.ndarray  # the rollouts, (steps, samples)
+    y_m: np.ndarray
+    admissible: np.ndarray  # (samples,) bool
+    score: np.ndarray | None  # (samples,), inf where not admissible; None: none is
+
+    @property
+    def speeds(self) -> np.ndarray:
+        return np.repeat(self.speed_axis, len(self.yaw_rate_axis))
+
+    @property
+    def yaw_rates(self) -> np.ndarray:
+        return np.tile(self.yaw_rate_axis, len(self.speed_axis))
 
 
 def dwa_control(
@@ -235,36 +377,74 @@ def dwa_control(
     config: DwaConfig,
 ) -> DwaCommand:
     """One DWA step: the (v, omega) to apply now, following ``path_xy_m`` (N x 2, N >= 1)."""
-    speeds, yaw_rates = sample_window(state, config)
-    x, y, yaw = predict_trajectories(state, speeds, yaw_rates, config)
+    scored = score_samples(state, path_xy_m, corridor, obstacles, config)
+    if scored.score is None:
+        return brake_command(state, config)
+    best = int(np.argmin(scored.score))
+    speeds = scored.speeds
+    if speeds[best] <= 1e-9 and state.speed_mps <= config.max_accel_mps2 * config.dt_s:
+        # Stopped (e.g. facing the corridor's edge in a corner, where every rollout towards
+        # the look-ahead point leaves it): turn towards the free direction closest to the
+        # path ahead, so that moving forward becomes admissible again, instead of waiting
+        # (or spinning) forever.
+        near = lookahead_point(path_xy_m, (state.x_m, state.y_m), _RECOVERY_LOOKAHEAD_M)
+        heading = math.atan2(near[1] - state.y_m, near[0] - state.x_m)
+        if corridor is not None:
+            heading = _free_heading(corridor, state, heading)
+        # Turn as fast as the window allows (the rollouts' 2 s end headings would make a
+        # small turn look like none at all), then drive once a forward sample is admissible.
+        wanted_rate = float(np.angle(np.exp(1j * (heading - state.yaw_rad)))) / config.dt_s
+        turn = np.abs(scored.yaw_rates - wanted_rate)
+        slowness = (config.max_speed_mps - speeds) / config.max_speed_mps
+        best = int(np.argmin(np.where(scored.admissible, turn + slowness, np.inf)))
+    return DwaCommand(
+        float(speeds[best]),
+        float(scored.yaw_rate_axis[best % len(scored.yaw_rate_axis)]),
+        int(scored.admissible.sum()),
+        np.stack([scored.x_m[:, best], scored.y_m[:, best]], axis=1),
+    )
+
+
+def score_samples(
+    state: RobotState,
+    path_xy_m: np.ndarray,
+    corridor: Corridor | None,
+    obstacles: Sequence[Circle],
+    config: DwaConfig,
+) -> ScoredSamples:
+    """The dynamic window's samples, their rollouts, which are admissible, their scores."""
+    speed_axis, yaw_rate_axis = window_axes(state, config)
+    speeds = np.repeat(speed_axis, len(yaw_rate_axis))  # the samples, as sample_window's
+    moves, end_yaw = rollout_moves(state, speed_axis, yaw_rate_axis, config)
+    if corridor is not None:  # and the braking runs, for the corridor's check
+        braking = braking_moves(state, speed_axis, yaw_rate_axis, config)
+        all_x, all_y = positions(state, moves, braking)
+    else:
+        all_x, all_y = positions(state, moves)
+    x, y = all_x[: config.steps], all_y[: config.steps]
     nearby = _nearby(state, obstacles, config.obstacle_range_m)
-    clearance = moving_obstacle_clearance(x, y, nearby, config)
+    if nearby:
+        futures = _obstacle_futures(nearby, config)
+        keep = _may_matter(state, float(speed_axis[-1]), futures, config)
+        clearance = _clearance(x, y, *(f[..., keep] for f in futures), config)
+    else:
+        clearance = np.full(len(speeds), np.inf)
     admissible = clearance > config.safety_margin_m
     if corridor is not None:
-        # Admissible (Fox et al.): after this step the robot can still brake to a stop inside
-        # the corridor, along exactly the profile the fallback brake uses.
-        bx, by = predict_braking(state, speeds, yaw_rates, config)
-        admissible &= ~corridor.blocked_at(bx, by).any(axis=1)
-        outside = corridor.blocked_at(x, y)
-        # Rollouts that stay inside the corridor are preferred; the others are only used
-        # when there is no such rollout (a tight corner), and cost for every point outside.
-        inside = admissible & ~outside.any(axis=1)
-        if inside.any():
-            admissible = inside
-        point_cost = np.where(outside, _OUTSIDE_COST, corridor.cost_at(x, y) - 1.0)
-        inflation = point_cost.mean(axis=1)
+        admissible, inflation = _corridor_terms(all_x, all_y, config.steps, corridor, admissible)
     else:
-        inflation = np.zeros(x.shape[0])
+        inflation = np.zeros(len(speeds))
     if not admissible.any():
-        return brake_command(state, config)
+        return ScoredSamples(speed_axis, yaw_rate_axis, x, y, admissible, None)
 
     target = lookahead_point(path_xy_m, (state.x_m, state.y_m), config.lookahead_m)
-    to_target = np.hypot(x[:, -1] - target[0], y[:, -1] - target[1])
+    to_target = np.hypot(x[-1] - target[0], y[-1] - target[1])
     # The heading term breaks the tie between rollouts that barely move (turning on the
     # spot): without it a stopped robot can spin in place forever.
-    bearing = np.arctan2(target[1] - y[:, -1], target[0] - x[:, -1])
-    off_heading = np.abs(np.angle(np.exp(1j * (bearing - yaw[:, -1])))) / np.pi
-    to_path = distance_to_polyline(np.stack([x[:, -1], y[:, -1]], axis=1), path_xy_m)
+    bearing = np.arctan2(target[1] - y[-1], target[0] - x[-1])
+    heading_error = (bearing.reshape(len(speed_axis), -1) - end_yaw[None, :]).ravel()
+    off_heading = np.abs(np.angle(np.exp(1j * heading_error))) / np.pi
+    to_path = distance_to_polyline(np.stack([x[-1], y[-1]], axis=1), path_xy_m)
     slowness = (config.max_speed_mps - speeds) / config.max_speed_mps
     closeness = np.clip(1.0 - clearance / config.obstacle_influence_m, 0.0, None)
     # Near the end of the path, speed is not a virtue: the robot should stop on its goal.
@@ -279,27 +459,36 @@ def dwa_control(
         + config.weight_obstacle * closeness
     )
     score = np.where(admissible, score, np.inf)
-    best = int(np.argmin(score))
-    if speeds[best] <= 1e-9 and state.speed_mps <= config.max_accel_mps2 * config.dt_s:
-        # Stopped (e.g. facing the corridor's edge in a corner, where every rollout towards
-        # the look-ahead point leaves it): turn towards the free direction closest to the
-        # path ahead, so that moving forward becomes admissible again, instead of waiting
-        # (or spinning) forever.
-        near = lookahead_point(path_xy_m, (state.x_m, state.y_m), _RECOVERY_LOOKAHEAD_M)
-        heading = math.atan2(near[1] - state.y_m, near[0] - state.x_m)
-        if corridor is not None:
-            heading = _free_heading(corridor, state, heading)
-        # Turn as fast as the window allows (the rollouts' 2 s end headings would make a
-        # small turn look like none at all), then drive once a forward sample is admissible.
-        wanted_rate = float(np.angle(np.exp(1j * (heading - state.yaw_rad)))) / config.dt_s
-        turn = np.abs(yaw_rates - wanted_rate)
-        best = int(np.argmin(np.where(admissible, turn + slowness, np.inf)))
-    return DwaCommand(
-        float(speeds[best]),
-        float(yaw_rates[best]),
-        int(admissible.sum()),
-        np.stack([x[best], y[best]], axis=1),
-    )
+    return ScoredSamples(speed_axis, yaw_rate_axis, x, y, admissible, score)
+
+
+def _corridor_terms(all_x, all_y, steps: int, corridor: Corridor, admissible: np.ndarray):
+    """The corridor's say: the admissible samples (after this step the robot can still brake
+    to a stop inside the corridor, Fox et al., along exactly the profile the fallback brake
+    uses; those whose rollout stays inside preferred) and each rollout's inflation cost.
+    ``all_x``, ``all_y``: (steps, samples), the rollouts' ``steps`` first, then the braking
+    runs', looked up in the corridor in one go."""
+    row, col, on_window = corridor.window_cells(all_x, all_y)
+    # Corridor.blocked_at and cost_at, read through flat indices: numpy gathers with one
+    # index array six times faster than with two (the window is clipped into range)
+    cell = row * corridor.allowed.shape[1] + col
+    allowed = on_window & _flat(corridor.allowed).take(cell)
+    admissible = admissible & allowed[steps:].all(axis=0)
+    outside = ~allowed[:steps]
+    # Rollouts that stay inside the corridor are preferred; the others are only used when
+    # there is no such rollout (a tight corner), and cost for every point outside.
+    inside = admissible & ~outside.any(axis=0)
+    if inside.any():
+        admissible = inside
+    point_cost = np.where(outside, _OUTSIDE_COST, _flat(corridor.cost).take(cell[:steps]) - 1.0)
+    # the mean over the steps of the rows of the (samples, steps) layout, which numpy sums
+    # pairwise, as it did before (the same bits)
+    return admissible, np.ascontiguousarray(point_cost.T).mean(axis=1)
+
+
+def _flat(grid: np.ndarray) -> np.ndarray:
+    """A 2-D array as 1-D, a view when it is C-ordered (a corridor's always is)."""
+    return grid.reshape(-1)
 
 
 def _nearby(state: RobotState, obstacles: Sequence[Circle], range_m: float) -> list[Circle]:
