@@ -557,12 +557,14 @@ def lookahead_point(
 
 def closest_on_polyline(path: np.ndarray, point: np.ndarray) -> tuple[int, float]:
     """Segment index and fraction along it of the polyline point closest to ``point``."""
-    a, b = path[:-1], path[1:]
-    ab = b - a
-    length_sq = np.maximum((ab**2).sum(axis=1), 1e-12)
-    fraction = np.clip(((point - a) * ab).sum(axis=1) / length_sq, 0.0, 1.0)
-    closest = a + fraction[:, None] * ab
-    i = int(np.argmin(((closest - point) ** 2).sum(axis=1)))
+    # In x and y components, the operations in the order of the vector form (see
+    # _segment_distances): every step of the navigator calls this two or three times.
+    ax, ay = path[:-1, 0], path[:-1, 1]
+    abx, aby = path[1:, 0] - ax, path[1:, 1] - ay
+    px, py = float(point[0]), float(point[1])
+    length_sq = np.maximum(abx**2 + aby**2, 1e-12)
+    fraction = np.clip(((px - ax) * abx + (py - ay) * aby) / length_sq, 0.0, 1.0)
+    i = int(np.argmin((ax + fraction * abx - px) ** 2 + (ay + fraction * aby - py) ** 2))
     return i, float(fraction[i])
 
 

@@ -14,6 +14,7 @@ from rcr_sumo.planning.dwa import (
     DwaConfig,
     RobotState,
     braking_moves,
+    closest_on_polyline,
     distance_to_polyline,
     evenly_spaced,
     lookahead_point,
@@ -207,3 +208,15 @@ def test_evenly_spaced_is_linspace_bit_for_bit(start, width, num):
     expected = np.linspace(start, start + width, num)
     assert np.array_equal(evenly_spaced(start, start + width, num), expected)
     assert np.array_equal(evenly_spaced(start, start + width, num, 1), np.append(expected, 0.0))
+
+
+@given(path=st.lists(_point, min_size=2, max_size=10), point=_point)
+def test_closest_on_polyline_is_its_vector_form_bit_for_bit(path, point):
+    path, point = np.array(path, float), np.array(point, float)
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    length_sq = np.maximum((ab**2).sum(axis=1), 1e-12)
+    fraction = np.clip(((point - a) * ab).sum(axis=1) / length_sq, 0.0, 1.0)
+    closest = a + fraction[:, None] * ab
+    i = int(np.argmin(((closest - point) ** 2).sum(axis=1)))
+    assert closest_on_polyline(path, point) == (i, float(fraction[i]))
