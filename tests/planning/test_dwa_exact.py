@@ -13,17 +13,14 @@ from rcr_sumo.planning.dwa import (
     Circle,
     DwaConfig,
     RobotState,
-    braking_moves,
     closest_on_polyline,
     distance_to_polyline,
-    evenly_spaced,
     lookahead_point,
-    positions,
     predict_braking,
     predict_trajectories,
-    rollout_moves,
     score_samples,
 )
+from rcr_sumo.planning.dwa_rollouts import braking_moves, evenly_spaced, positions, rollout_moves
 from rcr_sumo.planning.global_path import CostMapConfig, build_corridor
 from rcr_sumo.regions.growing import grow_regions
 
