@@ -252,12 +252,14 @@ def _may_matter(state: RobotState, top_speed_mps: float, futures, config: DwaCon
     safety margin, the obstacle influence) at any step: the robot is then at most
     ``top_speed * t`` from where it stands. Such an obstacle changes no clearance that
     counts (the clearance only enters through ``> safety_margin`` and through closeness,
-    which is 0 beyond the influence), so it is left out; 1 mm spare covers rounding."""
+    which is 0 beyond the influence), so it is left out; 1 mm spare covers rounding. An
+    obstacle whose future is not a number is kept (its gaps make every sample inadmissible,
+    as before)."""
     future_x, future_y, radius = futures
     reach_m = np.arange(1, config.steps + 1) * config.dt_s * top_speed_mps
     apart_m = np.hypot(future_x - state.x_m, future_y - state.y_m) - reach_m[:, None]
     lowest_gap_m = apart_m.min(axis=0) - radius - config.robot_radius_m
-    return lowest_gap_m <= max(config.safety_margin_m, config.obstacle_influence_m) + 1e-3
+    return ~(lowest_gap_m > max(config.safety_margin_m, config.obstacle_influence_m) + 1e-3)
 
 
 @dataclass(frozen=True)

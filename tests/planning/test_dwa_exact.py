@@ -217,3 +217,15 @@ def test_closest_on_polyline_is_its_vector_form_bit_for_bit(path, point):
     closest = a + fraction[:, None] * ab
     i = int(np.argmin(((closest - point) ** 2).sum(axis=1)))
     assert closest_on_polyline(path, point) == (i, float(fraction[i]))
+
+
+def test_an_obstacle_whose_future_is_not_a_number_is_not_left_out():
+    config = DwaConfig()
+    state = RobotState(15.0, 15.0, 0.0, 0.5, 0.0)
+    unknown = np.full((config.steps, 2), np.nan)
+    far = [Circle(25.0, 15.0, 0.0, 0.0, 0.5, unknown)]  # its bound cannot rule it out
+    path_xy = np.array([[15.0, 15.0], [20.0, 15.0]])
+    scored = score_samples(state, path_xy, None, far, config)
+    _, _, admissible, _ = _reference_scores(state, path_xy, None, far, config)
+    assert np.array_equal(scored.admissible, admissible)
+    assert not admissible.any()
