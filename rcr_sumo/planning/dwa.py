@@ -489,7 +489,7 @@ def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     a, b = path[:-1], path[1:]
     if len(points) > 1 and len(a) > _PRUNE_FROM_SEGMENTS:
         a, b = _segments_that_can_be_closest(points, a, b)
-    return _segment_distances(points, a, b).min(axis=1)
+    return _segment_distances(points, a, b).min(axis=0)
 
 
 # Point sets (DWA rollouts' ends: a couple of metres across) against a path of many
@@ -501,20 +501,22 @@ _PRUNE_FROM_SEGMENTS = 8
 def _segments_that_can_be_closest(points: np.ndarray, a: np.ndarray, b: np.ndarray):
     centre = points.mean(axis=0)
     spread_m = float(np.sqrt(((points - centre) ** 2).sum(axis=1)).max())
-    from_centre = _segment_distances(centre[None], a, b)[0]
+    from_centre = _segment_distances(centre[None], a, b)[:, 0]
     keep = from_centre <= from_centre.min() + 2 * spread_m + 1e-6
     return a[keep], b[keep]
 
 
 def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(M, K) distances of M points to K segments from a[k] to b[k].
+    """(K, M) distances of M points to K segments from a[k] to b[k].
 
     In x and y components (numpy's sums over an axis of two cost more than the arithmetic),
     with the operations in the order of the vector form, so the results are the same bits.
+    Segments along the first axis: the nearest over them is then a minimum of whole rows
+    (over the last axis, numpy loops over the M short rows: three times slower at 8).
     """
-    ax, ay = a[:, 0][None], a[:, 1][None]
-    abx, aby = (b[:, 0] - a[:, 0])[None], (b[:, 1] - a[:, 1])[None]
-    px, py = points[:, 0][:, None], points[:, 1][:, None]
+    ax, ay = a[:, 0][:, None], a[:, 1][:, None]
+    abx, aby = (b[:, 0] - a[:, 0])[:, None], (b[:, 1] - a[:, 1])[:, None]
+    px, py = points[:, 0][None], points[:, 1][None]
     length_sq = np.maximum(abx * abx + aby * aby, 1e-12)
     fraction = np.clip(((px - ax) * abx + (py - ay) * aby) / length_sq, 0, 1)
     ex = ax + fraction * abx - px

@@ -229,3 +229,20 @@ def test_an_obstacle_whose_future_is_not_a_number_is_not_left_out():
     _, _, admissible, _ = _reference_scores(state, path_xy, None, far, config)
     assert np.array_equal(scored.admissible, admissible)
     assert not admissible.any()
+
+
+@given(
+    path=st.lists(_point, min_size=2, max_size=14),
+    points=st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=1, max_size=30),
+    centre=_point,
+)
+def test_distance_to_polyline_is_its_vector_form_bit_for_bit(path, points, centre):
+    path = np.array(path, float)
+    points = np.array(centre, float) + np.array(points, float)  # a cluster, as rollout ends
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    length_sq = np.maximum((ab**2).sum(axis=1), 1e-12)
+    fraction = np.clip(((points[:, None] - a[None]) * ab[None]).sum(axis=2) / length_sq, 0, 1)
+    closest = a[None] + fraction[:, :, None] * ab[None]
+    expected = np.sqrt(((closest - points[:, None]) ** 2).sum(axis=2)).min(axis=1)
+    assert np.array_equal(distance_to_polyline(points, path), expected)
