@@ -28,6 +28,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rcr_sumo.errors import require, require_integer, require_non_negative, require_positive
+from rcr_sumo.planning.dwa_rollouts import (
+    braking_moves,
+    braking_speeds,
+    braking_yaw_rates,
+    evenly_spaced,
+    positions,
+    rollout_moves,
+)
 from rcr_sumo.planning.global_path import Corridor
 
 
@@ -148,13 +156,18 @@ def dynamic_window(state: RobotState, config: DwaConfig) -> tuple[float, float, 
 
 def sample_window(state: RobotState, config: DwaConfig) -> tuple[np.ndarray, np.ndarray]:
     """Flat arrays of sampled (v, omega); always includes the current yaw rate clipped and 0."""
-    v_lo, v_hi, w_lo, w_hi = dynamic_window(state, config)
-    speeds = np.linspace(v_lo, v_hi, config.speed_samples)
-    yaw_rates = np.linspace(w_lo, w_hi, config.yaw_rate_samples)
-    if w_lo < 0 < w_hi:  # driving straight must be a candidate
-        yaw_rates = np.append(yaw_rates, 0.0)
+    speeds, yaw_rates = window_axes(state, config)
     v, w = np.meshgrid(speeds, yaw_rates, indexing="ij")
     return v.ravel(), w.ravel()
+
+
+def window_axes(state: RobotState, config: DwaConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled speeds and yaw rates: the samples are every pair of them, speed major."""
+    v_lo, v_hi, w_lo, w_hi = dynamic_window(state, config)
+    speeds = evenly_spaced(v_lo, v_hi, config.speed_samples)
+    straight = w_lo < 0 < w_hi  # driving straight must be a candidate
+    yaw_rates = evenly_spaced(w_lo, w_hi, config.yaw_rate_samples, extra_zeros=int(straight))
+    return speeds, yaw_rates
 
 
 def predict_trajectories(
@@ -179,14 +192,7 @@ def braking_profile(
     per step; the first column is the first braking step. The fallback brake of
     :func:`dwa_control` (and the navigator's stop) follow exactly this profile.
     """
-    steps = int(math.ceil(config.max_speed_mps / (config.max_accel_mps2 * config.dt_s))) + 1
-    k = np.arange(1, steps + 1)[None, :]
-    v = np.maximum(
-        config.min_speed_mps, speed_mps[:, None] - config.max_accel_mps2 * config.dt_s * k
-    )
-    dw = config.max_yaw_accel_radps2 * config.dt_s * k
-    w = np.sign(yaw_rate_radps)[:, None] * np.maximum(0.0, np.abs(yaw_rate_radps)[:, None] - dw)
-    return v, w
+    return braking_speeds(speed_mps, config), braking_yaw_rates(yaw_rate_radps, config)
 
 
 def predict_braking(
@@ -208,9 +214,15 @@ def predict_braking(
 def moving_obstacle_clearance(
     x: np.ndarray, y: np.ndarray, obstacles: Sequence[Circle], config: DwaConfig
 ) -> np.ndarray:
-    """Per rollout, the smallest gap [m] between the robot's and any obstacle's circle."""
+    """Per rollout (x, y: samples, steps), the smallest gap [m] between the robot's and any
+    obstacle's circle."""
     if not obstacles:
         return np.full(x.shape[0], np.inf)
+    return _clearance(x.T, y.T, *_obstacle_futures(obstacles, config), config)
+
+
+def _obstacle_futures(obstacles: Sequence[Circle], config: DwaConfig):
+    """Where each obstacle is at the rollouts' times, x and y (steps, obstacles), and radii."""
     ox = np.array([o.x_m for o in obstacles])
     oy = np.array([o.y_m for o in obstacles])
     ovx = np.array([o.vx_mps for o in obstacles])
@@ -222,9 +234,53 @@ def moving_obstacle_clearance(
     for i, o in enumerate(obstacles):
         if o.future_xy_m is not None:
             future_x[:, i], future_y[:, i] = o.future_xy_m[:, 0], o.future_xy_m[:, 1]
-    gap = np.hypot(x[:, :, None] - future_x[None], y[:, :, None] - future_y[None])
-    gap -= radius[None, None, :] + config.robot_radius_m
-    return gap.min(axis=(1, 2))
+    return future_x, future_y, radius
+
+
+def _clearance(x, y, future_x, future_y, radius, config: DwaConfig) -> np.ndarray:
+    """Per rollout (x, y: steps, samples), the smallest gap [m] to any obstacle. The
+    nearest approach of each obstacle is taken before its radii are subtracted: rounding
+    keeps the order of numbers, so this is the same minimum as subtracting first."""
+    if future_x.shape[1] == 0:
+        return np.full(x.shape[1], np.inf)
+    centres = np.hypot(x[:, :, None] - future_x[:, None, :], y[:, :, None] - future_y[:, None, :])
+    return (centres.min(axis=0) - (radius[None, :] + config.robot_radius_m)).min(axis=1)
+
+
+def _may_matter(state: RobotState, top_speed_mps: float, futures, config: DwaConfig):
+    """Per obstacle, False where no rollout can come within what the DWA looks at (the
+    safety margin, the obstacle influence) at any step: the robot is then at most
+    ``top_speed * t`` from where it stands. Such an obstacle changes no clearance that
+    counts (the clearance only enters through ``> safety_margin`` and through closeness,
+    which is 0 beyond the influence), so it is left out; 1 mm spare covers rounding. An
+    obstacle whose future is not a number is kept (its gaps make every sample inadmissible,
+    as before)."""
+    future_x, future_y, radius = futures
+    reach_m = np.arange(1, config.steps + 1) * config.dt_s * top_speed_mps
+    apart_m = np.hypot(future_x - state.x_m, future_y - state.y_m) - reach_m[:, None]
+    lowest_gap_m = apart_m.min(axis=0) - radius - config.robot_radius_m
+    return ~(lowest_gap_m > max(config.safety_margin_m, config.obstacle_influence_m) + 1e-3)
+
+
+@dataclass(frozen=True)
+class ScoredSamples:
+    """One DWA step's sampled commands, every pair of ``speed_axis`` x ``yaw_rate_axis``
+    (speed major, as :func:`sample_window` orders them), and what the step made of them."""
+
+    speed_axis: np.ndarray
+    yaw_rate_axis: np.ndarray
+    x_m: np.ndarray  # the rollouts, (steps, samples)
+    y_m: np.ndarray
+    admissible: np.ndarray  # (samples,) bool
+    score: np.ndarray | None  # (samples,), inf where not admissible; None: none is
+
+    @property
+    def speeds(self) -> np.ndarray:
+        return np.repeat(self.speed_axis, len(self.yaw_rate_axis))
+
+    @property
+    def yaw_rates(self) -> np.ndarray:
+        return np.tile(self.yaw_rate_axis, len(self.speed_axis))
 
 
 def dwa_control(
@@ -235,36 +291,74 @@ def dwa_control(
     config: DwaConfig,
 ) -> DwaCommand:
     """One DWA step: the (v, omega) to apply now, following ``path_xy_m`` (N x 2, N >= 1)."""
-    speeds, yaw_rates = sample_window(state, config)
-    x, y, yaw = predict_trajectories(state, speeds, yaw_rates, config)
+    scored = score_samples(state, path_xy_m, corridor, obstacles, config)
+    if scored.score is None:
+        return brake_command(state, config)
+    best = int(np.argmin(scored.score))
+    speeds = scored.speeds
+    if speeds[best] <= 1e-9 and state.speed_mps <= config.max_accel_mps2 * config.dt_s:
+        # Stopped (e.g. facing the corridor's edge in a corner, where every rollout towards
+        # the look-ahead point leaves it): turn towards the free direction closest to the
+        # path ahead, so that moving forward becomes admissible again, instead of waiting
+        # (or spinning) forever.
+        near = lookahead_point(path_xy_m, (state.x_m, state.y_m), _RECOVERY_LOOKAHEAD_M)
+        heading = math.atan2(near[1] - state.y_m, near[0] - state.x_m)
+        if corridor is not None:
+            heading = _free_heading(corridor, state, heading)
+        # Turn as fast as the window allows (the rollouts' 2 s end headings would make a
+        # small turn look like none at all), then drive once a forward sample is admissible.
+        wanted_rate = float(np.angle(np.exp(1j * (heading - state.yaw_rad)))) / config.dt_s
+        turn = np.abs(scored.yaw_rates - wanted_rate)
+        slowness = (config.max_speed_mps - speeds) / config.max_speed_mps
+        best = int(np.argmin(np.where(scored.admissible, turn + slowness, np.inf)))
+    return DwaCommand(
+        float(speeds[best]),
+        float(scored.yaw_rate_axis[best % len(scored.yaw_rate_axis)]),
+        int(scored.admissible.sum()),
+        np.stack([scored.x_m[:, best], scored.y_m[:, best]], axis=1),
+    )
+
+
+def score_samples(
+    state: RobotState,
+    path_xy_m: np.ndarray,
+    corridor: Corridor | None,
+    obstacles: Sequence[Circle],
+    config: DwaConfig,
+) -> ScoredSamples:
+    """The dynamic window's samples, their rollouts, which are admissible, their scores."""
+    speed_axis, yaw_rate_axis = window_axes(state, config)
+    speeds = np.repeat(speed_axis, len(yaw_rate_axis))  # the samples, as sample_window's
+    moves, end_yaw = rollout_moves(state, speed_axis, yaw_rate_axis, config)
+    if corridor is not None:  # and the braking runs, for the corridor's check
+        braking = braking_moves(state, speed_axis, yaw_rate_axis, config)
+        all_x, all_y = positions(state, moves, braking)
+    else:
+        all_x, all_y = positions(state, moves)
+    x, y = all_x[: config.steps], all_y[: config.steps]
     nearby = _nearby(state, obstacles, config.obstacle_range_m)
-    clearance = moving_obstacle_clearance(x, y, nearby, config)
+    if nearby:
+        futures = _obstacle_futures(nearby, config)
+        keep = _may_matter(state, float(speed_axis[-1]), futures, config)
+        clearance = _clearance(x, y, *(f[..., keep] for f in futures), config)
+    else:
+        clearance = np.full(len(speeds), np.inf)
     admissible = clearance > config.safety_margin_m
     if corridor is not None:
-        # Admissible (Fox et al.): after this step the robot can still brake to a stop inside
-        # the corridor, along exactly the profile the fallback brake uses.
-        bx, by = predict_braking(state, speeds, yaw_rates, config)
-        admissible &= ~corridor.blocked_at(bx, by).any(axis=1)
-        outside = corridor.blocked_at(x, y)
-        # Rollouts that stay inside the corridor are preferred; the others are only used
-        # when there is no such rollout (a tight corner), and cost for every point outside.
-        inside = admissible & ~outside.any(axis=1)
-        if inside.any():
-            admissible = inside
-        point_cost = np.where(outside, _OUTSIDE_COST, corridor.cost_at(x, y) - 1.0)
-        inflation = point_cost.mean(axis=1)
+        admissible, inflation = _corridor_terms(all_x, all_y, config.steps, corridor, admissible)
     else:
-        inflation = np.zeros(x.shape[0])
+        inflation = np.zeros(len(speeds))
     if not admissible.any():
-        return brake_command(state, config)
+        return ScoredSamples(speed_axis, yaw_rate_axis, x, y, admissible, None)
 
     target = lookahead_point(path_xy_m, (state.x_m, state.y_m), config.lookahead_m)
-    to_target = np.hypot(x[:, -1] - target[0], y[:, -1] - target[1])
+    to_target = np.hypot(x[-1] - target[0], y[-1] - target[1])
     # The heading term breaks the tie between rollouts that barely move (turning on the
     # spot): without it a stopped robot can spin in place forever.
-    bearing = np.arctan2(target[1] - y[:, -1], target[0] - x[:, -1])
-    off_heading = np.abs(np.angle(np.exp(1j * (bearing - yaw[:, -1])))) / np.pi
-    to_path = distance_to_polyline(np.stack([x[:, -1], y[:, -1]], axis=1), path_xy_m)
+    bearing = np.arctan2(target[1] - y[-1], target[0] - x[-1])
+    heading_error = (bearing.reshape(len(speed_axis), -1) - end_yaw[None, :]).ravel()
+    off_heading = np.abs(np.angle(np.exp(1j * heading_error))) / np.pi
+    to_path = distance_to_polyline(np.stack([x[-1], y[-1]], axis=1), path_xy_m)
     slowness = (config.max_speed_mps - speeds) / config.max_speed_mps
     closeness = np.clip(1.0 - clearance / config.obstacle_influence_m, 0.0, None)
     # Near the end of the path, speed is not a virtue: the robot should stop on its goal.
@@ -279,27 +373,36 @@ def dwa_control(
         + config.weight_obstacle * closeness
     )
     score = np.where(admissible, score, np.inf)
-    best = int(np.argmin(score))
-    if speeds[best] <= 1e-9 and state.speed_mps <= config.max_accel_mps2 * config.dt_s:
-        # Stopped (e.g. facing the corridor's edge in a corner, where every rollout towards
-        # the look-ahead point leaves it): turn towards the free direction closest to the
-        # path ahead, so that moving forward becomes admissible again, instead of waiting
-        # (or spinning) forever.
-        near = lookahead_point(path_xy_m, (state.x_m, state.y_m), _RECOVERY_LOOKAHEAD_M)
-        heading = math.atan2(near[1] - state.y_m, near[0] - state.x_m)
-        if corridor is not None:
-            heading = _free_heading(corridor, state, heading)
-        # Turn as fast as the window allows (the rollouts' 2 s end headings would make a
-        # small turn look like none at all), then drive once a forward sample is admissible.
-        wanted_rate = float(np.angle(np.exp(1j * (heading - state.yaw_rad)))) / config.dt_s
-        turn = np.abs(yaw_rates - wanted_rate)
-        best = int(np.argmin(np.where(admissible, turn + slowness, np.inf)))
-    return DwaCommand(
-        float(speeds[best]),
-        float(yaw_rates[best]),
-        int(admissible.sum()),
-        np.stack([x[best], y[best]], axis=1),
-    )
+    return ScoredSamples(speed_axis, yaw_rate_axis, x, y, admissible, score)
+
+
+def _corridor_terms(all_x, all_y, steps: int, corridor: Corridor, admissible: np.ndarray):
+    """The corridor's say: the admissible samples (after this step the robot can still brake
+    to a stop inside the corridor, Fox et al., along exactly the profile the fallback brake
+    uses; those whose rollout stays inside preferred) and each rollout's inflation cost.
+    ``all_x``, ``all_y``: (steps, samples), the rollouts' ``steps`` first, then the braking
+    runs', looked up in the corridor in one go."""
+    row, col, on_window = corridor.window_cells(all_x, all_y)
+    # Corridor.blocked_at and cost_at, read through flat indices: numpy gathers with one
+    # index array six times faster than with two (the window is clipped into range)
+    cell = row * corridor.allowed.shape[1] + col
+    allowed = on_window & _flat(corridor.allowed).take(cell)
+    admissible = admissible & allowed[steps:].all(axis=0)
+    outside = ~allowed[:steps]
+    # Rollouts that stay inside the corridor are preferred; the others are only used when
+    # there is no such rollout (a tight corner), and cost for every point outside.
+    inside = admissible & ~outside.any(axis=0)
+    if inside.any():
+        admissible = inside
+    point_cost = np.where(outside, _OUTSIDE_COST, _flat(corridor.cost).take(cell[:steps]) - 1.0)
+    # the mean over the steps of the rows of the (samples, steps) layout, which numpy sums
+    # pairwise, as it did before (the same bits)
+    return admissible, np.ascontiguousarray(point_cost.T).mean(axis=1)
+
+
+def _flat(grid: np.ndarray) -> np.ndarray:
+    """A 2-D array as 1-D, a view when it is C-ordered (a corridor's always is)."""
+    return grid.reshape(-1)
 
 
 def _nearby(state: RobotState, obstacles: Sequence[Circle], range_m: float) -> list[Circle]:
@@ -368,12 +471,14 @@ def lookahead_point(
 
 def closest_on_polyline(path: np.ndarray, point: np.ndarray) -> tuple[int, float]:
     """Segment index and fraction along it of the polyline point closest to ``point``."""
-    a, b = path[:-1], path[1:]
-    ab = b - a
-    length_sq = np.maximum((ab**2).sum(axis=1), 1e-12)
-    fraction = np.clip(((point - a) * ab).sum(axis=1) / length_sq, 0.0, 1.0)
-    closest = a + fraction[:, None] * ab
-    i = int(np.argmin(((closest - point) ** 2).sum(axis=1)))
+    # In x and y components, the operations in the order of the vector form (see
+    # _segment_distances): every step of the navigator calls this two or three times.
+    ax, ay = path[:-1, 0], path[:-1, 1]
+    abx, aby = path[1:, 0] - ax, path[1:, 1] - ay
+    px, py = float(point[0]), float(point[1])
+    length_sq = np.maximum(abx**2 + aby**2, 1e-12)
+    fraction = np.clip(((px - ax) * abx + (py - ay) * aby) / length_sq, 0.0, 1.0)
+    i = int(np.argmin((ax + fraction * abx - px) ** 2 + (ay + fraction * aby - py) ** 2))
     return i, float(fraction[i])
 
 
@@ -384,7 +489,7 @@ def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     a, b = path[:-1], path[1:]
     if len(points) > 1 and len(a) > _PRUNE_FROM_SEGMENTS:
         a, b = _segments_that_can_be_closest(points, a, b)
-    return _segment_distances(points, a, b).min(axis=1)
+    return _segment_distances(points, a, b).min(axis=0)
 
 
 # Point sets (DWA rollouts' ends: a couple of metres across) against a path of many
@@ -396,20 +501,22 @@ _PRUNE_FROM_SEGMENTS = 8
 def _segments_that_can_be_closest(points: np.ndarray, a: np.ndarray, b: np.ndarray):
     centre = points.mean(axis=0)
     spread_m = float(np.sqrt(((points - centre) ** 2).sum(axis=1)).max())
-    from_centre = _segment_distances(centre[None], a, b)[0]
+    from_centre = _segment_distances(centre[None], a, b)[:, 0]
     keep = from_centre <= from_centre.min() + 2 * spread_m + 1e-6
     return a[keep], b[keep]
 
 
 def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(M, K) distances of M points to K segments from a[k] to b[k].
+    """(K, M) distances of M points to K segments from a[k] to b[k].
 
     In x and y components (numpy's sums over an axis of two cost more than the arithmetic),
     with the operations in the order of the vector form, so the results are the same bits.
+    Segments along the first axis: the nearest over them is then a minimum of whole rows
+    (over the last axis, numpy loops over the M short rows: three times slower at 8).
     """
-    ax, ay = a[:, 0][None], a[:, 1][None]
-    abx, aby = (b[:, 0] - a[:, 0])[None], (b[:, 1] - a[:, 1])[None]
-    px, py = points[:, 0][:, None], points[:, 1][:, None]
+    ax, ay = a[:, 0][:, None], a[:, 1][:, None]
+    abx, aby = (b[:, 0] - a[:, 0])[:, None], (b[:, 1] - a[:, 1])[:, None]
+    px, py = points[:, 0][None], points[:, 1][None]
     length_sq = np.maximum(abx * abx + aby * aby, 1e-12)
     fraction = np.clip(((px - ax) * abx + (py - ay) * aby) / length_sq, 0, 1)
     ex = ax + fraction * abx - px
