@@ -61,6 +61,12 @@ class RelaxationConfig:
     # "budget" also fires when the walk since the last relaxation (or the start) plus the
     # plan left exceeds what Eq. 2 allowed then (a walk away and back is a detour too)
     trigger: str = "paper"
+    # d_min at the plan's price: the unseen share of the straight line to the goal counted at
+    # [cost_map] unseen_cost, as d_robot counts its path's unseen metres. The trigger then
+    # weighs the detour the constraints force, not the unknown that every way to a goal out
+    # of sight crosses. No effect at unseen_cost = 1 (the paper's reading, Eq. 2 exactly);
+    # false: the plain Manhattan distance at any unseen_cost.
+    d_min_prices_unseen: bool = True
 
     def __post_init__(self) -> None:
         require_one_of(self, "method", METHODS)

@@ -57,6 +57,7 @@ from rcr_sumo.relaxation.scores import (
     Scoring,
     manhattan_m,
     score_arrays,
+    unseen_share_of_line,
 )
 
 if TYPE_CHECKING:
@@ -173,6 +174,17 @@ class RelaxationPolicy:
         """The task the episode starts with: the original, or (``full``) none of its constraints."""
         return self._method.initial_task(self.original_task, self._classes)
 
+    def d_min_m(self, context: PlanContext) -> float:
+        """Eq. 2's ``d_min``: the Manhattan distance to the goal, its unseen share at the
+        cost map's price when ``d_min_prices_unseen`` (see the config)."""
+        d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m, self.config.manhattan_angle_rad)
+        surcharge = self.cost_map.unseen_cost - 1.0
+        if not self.config.d_min_prices_unseen or surcharge == 0.0:
+            return d_min
+        smap = context.transition_system.region_map.semantic_map
+        share = unseen_share_of_line(smap, context.agent_xy_m, context.goal_xy_m)
+        return d_min * (1.0 + surcharge * share)
+
     def triggered(self, d_robot_m: float, d_min_m: float) -> bool:
         """Eq. 2."""
         return d_robot_m > d_min_m + self.config.threshold_m
@@ -198,7 +210,7 @@ class RelaxationPolicy:
         if len(self.relaxed) >= self.config.max_relaxations:
             return None
         d_robot = planned_distance_m(context)
-        d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m, self.config.manhattan_angle_rad)
+        d_min = self.d_min_m(context)
         if self._allowance is None:
             self._allowance = (context.walked_m, d_min + self.config.threshold_m)
         eq2 = self.triggered(d_robot, d_min)

@@ -23,6 +23,7 @@ from enum import Enum
 import numpy as np
 
 from rcr_sumo.errors import InputError
+from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.relaxation.commonsense import CommonsenseSource
 
 PAPER_WEIGHT = 3.887
@@ -79,6 +80,21 @@ def manhattan_m(
         return abs(dx) + abs(dy)
     c, s = math.cos(axes_angle_rad), math.sin(axes_angle_rad)
     return abs(c * dx + s * dy) + abs(c * dy - s * dx)
+
+
+def unseen_share_of_line(
+    semantic_map: SemanticMap, a_xy_m: tuple[float, float], b_xy_m: tuple[float, float]
+) -> float:
+    """The share of the straight line from ``a`` to ``b`` over cells labelled unknown, by
+    samples a cell apart (0 for a line shorter than a cell)."""
+    length_m = math.hypot(b_xy_m[0] - a_xy_m[0], b_xy_m[1] - a_xy_m[1])
+    samples = int(length_m / semantic_map.resolution_m)
+    if samples < 1:
+        return 0.0
+    t = (np.arange(samples) + 0.5) / samples
+    x_m = a_xy_m[0] + t * (b_xy_m[0] - a_xy_m[0])
+    y_m = a_xy_m[1] + t * (b_xy_m[1] - a_xy_m[1])
+    return float(np.mean(semantic_map.label_at(x_m, y_m) == Label.UNKNOWN))
 
 
 def distance_score(d_constraint_m: float, map_size_m: float) -> float:
