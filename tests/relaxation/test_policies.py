@@ -18,6 +18,7 @@ from rcr_sumo.regions.growing import grow_regions
 from rcr_sumo.regions.transition_system import build_transition_system
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.relaxation.policies import RelaxationPolicy, constrained_classes
+from rcr_sumo.relaxation.scores import unseen_share_of_line
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.kinematic import KinematicWorld
 from rcr_sumo.sim.perception import SensorConfig
@@ -266,3 +267,67 @@ def test_the_budget_trigger_sees_a_walk_grown_long_that_eq2_does_not(trigger):
 def test_an_unknown_trigger_is_refused():
     with pytest.raises(ConfigError, match="trigger"):
         RelaxationConfig(trigger="eq3")
+
+
+# --- d_min at the plan's price: the unknown every way to the goal crosses ----------------
+def _context_goal_out_of_sight(unseen_cost: float):
+    """The agent at the start of the street, everything from x = 30 m on unseen: the goal
+    across the street and the crosswalk before it are out of sight, and the sidewalk-only
+    plan crosses the street somewhere in the unseen part."""
+    truth = street(100, CROSSWALK_AHEAD)
+    rows, cols = np.indices(truth.shape)
+    x_m, _ = truth.cell_centre(rows, cols)
+    known = x_m < 30.0
+    labels = np.where(known, truth.labels, Label.UNKNOWN).astype(np.uint8)
+    partial = truth.with_labels(labels, np.where(known, truth.segments, -1))
+    ts = build_transition_system(
+        grow_regions(partial, known=known), goal_xy_m=GOAL_ACROSS, unseen_cost=unseen_cost
+    )
+    start = ts.region_at(*START)
+    cost_map = CostMapConfig(unseen_cost=unseen_cost)
+    plan, path = plan_route(ts, to_buchi(SIDEWALKS_ONLY), start, START, GOAL_ACROSS, cost_map)
+    assert plan.found and path.found and path.unseen_m > 10.0
+    context = PlanContext(SIDEWALKS_ONLY, plan, ts, start, path, START, GOAL_ACROSS, 1.0)
+    return context, cost_map
+
+
+def test_unseen_share_of_a_line_counts_the_unknown_cells_along_it():
+    context, _ = _context_goal_out_of_sight(1.0)
+    smap = context.transition_system.region_map.semantic_map
+    assert unseen_share_of_line(smap, (2.0, 16.5), (58.0, 16.5)) == pytest.approx(0.5, abs=0.02)
+    assert unseen_share_of_line(smap, (2.0, 16.5), (28.0, 25.5)) == 0.0
+    assert unseen_share_of_line(smap, (40.0, 16.5), (60.0, 25.5)) == 1.0
+    assert unseen_share_of_line(smap, (2.0, 16.5), (2.1, 16.5)) == 0.0  # under a cell
+
+
+@pytest.mark.parametrize("prices_unseen", [True, False])
+def test_d_min_at_the_plans_price_keeps_the_trigger_quiet_for_a_goal_out_of_sight(
+    prices_unseen,
+):
+    # At unseen_cost 2 the plan through the unseen part is priced over Eq. 2's plain
+    # allowance, where the only candidates in sight are road: on the grid's SUMO episode the
+    # street was then crossed on the road before the crosswalk 40 m on was even seen. At
+    # the plan's price d_min grows by the line's unseen share too, and the trigger waits.
+    context, cost_map = _context_goal_out_of_sight(2.0)
+    config = RelaxationConfig(d_min_prices_unseen=prices_unseen)
+    policy = RelaxationPolicy(config, SIDEWALKS_ONLY, 100.0, cost_map)
+    plain_d_min = abs(GOAL_ACROSS[0] - START[0]) + abs(GOAL_ACROSS[1] - START[1])
+    share = unseen_share_of_line(
+        context.transition_system.region_map.semantic_map, START, GOAL_ACROSS
+    )
+    assert 0.2 < share < 0.5
+    expected = plain_d_min * (1.0 + share) if prices_unseen else plain_d_min
+    assert policy.d_min_m(context) == pytest.approx(expected)
+    d_robot = context.path.priced_length_m
+    assert plain_d_min + 10.0 < d_robot < plain_d_min * (1.0 + share) + 10.0
+    assert policy.triggered(d_robot, policy.d_min_m(context)) is not prices_unseen
+    if prices_unseen:
+        assert policy.revise(context) is None and not policy.decisions
+
+
+def test_d_min_is_the_papers_manhattan_distance_at_unseen_cost_1():
+    context, cost_map = _context_goal_out_of_sight(1.0)
+    policy = RelaxationPolicy(RelaxationConfig(), SIDEWALKS_ONLY, 100.0, cost_map)
+    assert policy.d_min_m(context) == abs(GOAL_ACROSS[0] - START[0]) + abs(
+        GOAL_ACROSS[1] - START[1]
+    )
