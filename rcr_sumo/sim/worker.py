@@ -10,8 +10,10 @@ signal or exit code that ended the process, or the timeout after which it was ki
 
 from __future__ import annotations
 
+import ctypes
 import math
 import multiprocessing
+import os
 import resource
 import signal
 import sys
@@ -26,6 +28,7 @@ from rcr_sumo.errors import SimulationError
 START_METHODS = ("spawn", "forkserver")
 DEFAULT_TIMEOUT_S = 3600.0  # an episode's wall-clock limit, unless told otherwise
 _GRACE_S = 5.0  # for a worker that has sent its result to exit
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 @dataclass(frozen=True)
@@ -60,7 +63,10 @@ def run_in_worker(
     context = multiprocessing.get_context(start_method)
     receiver, sender = context.Pipe(duplex=False)
     process = context.Process(
-        target=_worker_main, args=(sender, function, args, kwargs), daemon=True
+        target=_worker_main,
+        # a forkserver's children are the server's, not ours: only spawn's die with us
+        args=(sender, os.getpid() if start_method == "spawn" else None, function, args, kwargs),
+        daemon=True,
     )
     started = time.perf_counter()
     process.start()
@@ -124,7 +130,27 @@ def _peak_rss_mib() -> float:
     return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
 
 
-def _worker_main(sender, function, args, kwargs) -> None:
+def _die_with_parent(parent_pid: int | None) -> None:
+    """Have the kernel kill this worker when the process that started it dies (Linux).
+
+    A daemon worker is stopped by the parent's exit handlers, but a parent killed by a
+    signal (SIGTERM from a scheduler, SIGKILL) runs none, and its workers went on stepping
+    SUMO for the rest of their episodes, orphaned. The signal is tied to the thread that
+    started the worker, which waits for it to the end (:func:`run_in_worker`).
+    """
+    if parent_pid is None or not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):
+        return  # no prctl here: the old behaviour
+    if os.getppid() != parent_pid:  # it died before the request took effect
+        os._exit(1)
+
+
+def _worker_main(sender, parent_pid, function, args, kwargs) -> None:
+    _die_with_parent(parent_pid)
     try:
         value = function(*args, **kwargs)
         message = ("ok", value, _peak_rss_mib())

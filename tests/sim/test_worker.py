@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -123,3 +126,46 @@ def test_forkserver_works_too_and_bad_arguments_are_refused():
         run_in_worker(add, 1, 1, start_method="fork")
     with pytest.raises(SimulationError):
         run_in_worker(add, 1, 1, timeout_s=0)
+
+
+PARENT = """
+import sys
+from rcr_sumo.sim.worker import run_in_worker
+from tests.sim.test_worker import wait_for_kill
+run_in_worker(wait_for_kill, sys.argv[1], timeout_s=600)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl is Linux's")
+@pytest.mark.parametrize("parent_signal", [signal.SIGTERM, signal.SIGKILL])
+def test_a_worker_dies_with_a_parent_killed_by_a_signal(tmp_path, parent_signal):
+    # `rcr-sumo eval` stopped by SIGTERM left its workers stepping SUMO, orphaned
+    pid_file = tmp_path / "pid"
+    root = Path(__file__).resolve().parents[2]
+    parent = subprocess.Popen([sys.executable, "-c", PARENT, str(pid_file)], cwd=root)
+    worker_pid = None
+    try:
+        deadline = time.monotonic() + 60
+        while not (pid_file.exists() and pid_file.read_text()):
+            assert time.monotonic() < deadline and parent.poll() is None, "no worker started"
+            time.sleep(0.05)
+        worker_pid = int(pid_file.read_text())
+        parent.send_signal(parent_signal)
+        parent.wait(timeout=30)
+        deadline = time.monotonic() + 10
+        while _alive(worker_pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _alive(worker_pid)
+    finally:
+        parent.kill()
+        parent.wait()
+        if worker_pid is not None and _alive(worker_pid):
+            os.kill(worker_pid, signal.SIGKILL)  # not left running when the check fails
