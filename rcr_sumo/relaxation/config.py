@@ -21,6 +21,7 @@ from rcr_sumo.errors import (
     require_non_negative,
     require_one_of,
 )
+from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.relaxation.commonsense import CommonsenseSource, PaperScores
 from rcr_sumo.relaxation.methods import METHOD_CLASSES
 from rcr_sumo.relaxation.scores import PAPER_WEIGHT, Scoring, weight_for_crossover
@@ -61,12 +62,12 @@ class RelaxationConfig:
     # "budget" also fires when the walk since the last relaxation (or the start) plus the
     # plan left exceeds what Eq. 2 allowed then (a walk away and back is a detour too)
     trigger: str = "paper"
-    # d_min at the plan's price: the unseen share of the straight line to the goal counted at
-    # [cost_map] unseen_cost, as d_robot counts its path's unseen metres. The trigger then
-    # weighs the detour the constraints force, not the unknown that every way to a goal out
-    # of sight crosses. No effect at unseen_cost = 1 (the paper's reading, Eq. 2 exactly);
-    # false: the plain Manhattan distance at any unseen_cost.
-    d_min_prices_unseen: bool = True
+    # While the goal is out of sight, what makes a plan look long may be the unseen ground
+    # alone ([cost_map] unseen_cost > 1): Eq. 2 fires, but would not with d_min priced like
+    # d_robot (the unseen share of the straight line to the goal at unseen_cost). Then only
+    # these classes are relaxed, and a road waits for a detour the agent can see. No effect
+    # at unseen_cost = 1 (the paper's reading); every class: Eq. 2 alone decides.
+    relax_out_of_sight: tuple[str, ...] = ("crosswalk", "grass")
 
     def __post_init__(self) -> None:
         require_one_of(self, "method", METHODS)
@@ -87,6 +88,13 @@ class RelaxationConfig:
         require_integer(self, "seed")
         require_integer(self, "max_relaxations", minimum=1)
         require_finite(self, "manhattan_angle_deg")
+        classes = {label.key for label in Label}
+        require(
+            self,
+            "relax_out_of_sight",
+            all(name in classes for name in self.relax_out_of_sight),
+            f"class names of the map ({', '.join(sorted(classes))})",
+        )
         if self.uses_scores:
             for label in ("crosswalk", "grass", "road"):
                 self.commonsense.score(label)  # a label with no score fails here, not mid-run

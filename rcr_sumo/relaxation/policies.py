@@ -85,7 +85,8 @@ class RelaxationDecision:
     candidate_count: int
     task_before: str
     task_after: str
-    trigger: str = "paper"  # which reading fired: Eq. 2, or the walk's budget
+    # which reading fired: Eq. 2 ("out of sight": for the unseen ground alone), or the budget
+    trigger: str = "paper"
     walked_m: float = 0.0  # walked since the allowance was set (the budget trigger's input)
     allowed_m: float = math.inf  # ... and the allowance then
 
@@ -174,16 +175,20 @@ class RelaxationPolicy:
         """The task the episode starts with: the original, or (``full``) none of its constraints."""
         return self._method.initial_task(self.original_task, self._classes)
 
-    def d_min_m(self, context: PlanContext) -> float:
-        """Eq. 2's ``d_min``: the Manhattan distance to the goal, its unseen share at the
-        cost map's price when ``d_min_prices_unseen`` (see the config)."""
+    def priced_d_min_m(self, context: PlanContext) -> float:
+        """Eq. 2's ``d_min`` priced like ``d_robot``: the Manhattan distance to the goal with
+        the straight line's unseen share at the cost map's ``unseen_cost``."""
         d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m, self.config.manhattan_angle_rad)
         surcharge = self.cost_map.unseen_cost - 1.0
-        if not self.config.d_min_prices_unseen or surcharge == 0.0:
+        if surcharge == 0.0:
             return d_min
         smap = context.transition_system.region_map.semantic_map
         share = unseen_share_of_line(smap, context.agent_xy_m, context.goal_xy_m)
         return d_min * (1.0 + surcharge * share)
+
+    def out_of_sight_only(self, context: PlanContext, d_robot_m: float) -> bool:
+        """Whether Eq. 2 fires for the unseen ground alone (see ``relax_out_of_sight``)."""
+        return not self.triggered(d_robot_m, self.priced_d_min_m(context))
 
     def triggered(self, d_robot_m: float, d_min_m: float) -> bool:
         """Eq. 2."""
@@ -210,13 +215,16 @@ class RelaxationPolicy:
         if len(self.relaxed) >= self.config.max_relaxations:
             return None
         d_robot = planned_distance_m(context)
-        d_min = self.d_min_m(context)
+        d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m, self.config.manhattan_angle_rad)
         if self._allowance is None:
             self._allowance = (context.walked_m, d_min + self.config.threshold_m)
         eq2 = self.triggered(d_robot, d_min)
         if not (eq2 or self.over_budget(d_robot, context.walked_m)):
             return None
         rows = self._frontier(context, self._candidate_rows(context.transition_system.region_map))
+        out_of_sight = eq2 and self.out_of_sight_only(context, d_robot)
+        if out_of_sight:
+            rows = self._of_classes(rows, self.config.relax_out_of_sight)
         if rows.size == 0:
             return None
         chosen, considered = choose(self, context, rows, d_robot)
@@ -239,7 +247,7 @@ class RelaxationPolicy:
                 candidate_count=int(rows.size),
                 task_before=str(context.task),
                 task_after=str(relaxed_task),
-                trigger="paper" if eq2 else "budget",
+                trigger=("out of sight" if out_of_sight else "paper") if eq2 else "budget",
                 walked_m=context.walked_m - walked_then_m,
                 allowed_m=allowed_m,
             )
@@ -354,6 +362,11 @@ class RelaxationPolicy:
                     stack.append(j)
         names = self._candidate_table(region_map)[1]
         return rows[np.isin(names[rows], np.array(sorted(frontier), dtype=object))]
+
+    def _of_classes(self, rows: np.ndarray, classes: tuple[str, ...]) -> np.ndarray:
+        """The candidate rows whose class is one of ``classes``."""
+        candidates = self._table[0]
+        return rows[np.array([candidates[i].label in classes for i in rows], bool)]
 
     def _candidates(self, ts) -> Iterable[Candidate]:
         candidates = self._candidate_table(ts.region_map)[0]

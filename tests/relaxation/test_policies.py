@@ -300,34 +300,43 @@ def test_unseen_share_of_a_line_counts_the_unknown_cells_along_it():
     assert unseen_share_of_line(smap, (2.0, 16.5), (2.1, 16.5)) == 0.0  # under a cell
 
 
-@pytest.mark.parametrize("prices_unseen", [True, False])
-def test_d_min_at_the_plans_price_keeps_the_trigger_quiet_for_a_goal_out_of_sight(
-    prices_unseen,
-):
+@pytest.mark.parametrize("out_of_sight", [("crosswalk", "grass"), ("crosswalk", "grass", "road")])
+def test_a_goal_out_of_sight_relaxes_no_road_for_the_unseen_ground_alone(out_of_sight):
     # At unseen_cost 2 the plan through the unseen part is priced over Eq. 2's plain
     # allowance, where the only candidates in sight are road: on the grid's SUMO episode the
-    # street was then crossed on the road before the crosswalk 40 m on was even seen. At
-    # the plan's price d_min grows by the line's unseen share too, and the trigger waits.
+    # street was then crossed on the road before the crosswalk 40 m on was even seen. With
+    # d_min priced like d_robot (the line's unseen share at the same price) Eq. 2 would be
+    # quiet: the length is the unknown's, and only crosswalks and lawns may be relaxed.
     context, cost_map = _context_goal_out_of_sight(2.0)
-    config = RelaxationConfig(d_min_prices_unseen=prices_unseen)
+    config = RelaxationConfig(method="random", relax_out_of_sight=out_of_sight)
     policy = RelaxationPolicy(config, SIDEWALKS_ONLY, 100.0, cost_map)
     plain_d_min = abs(GOAL_ACROSS[0] - START[0]) + abs(GOAL_ACROSS[1] - START[1])
     share = unseen_share_of_line(
         context.transition_system.region_map.semantic_map, START, GOAL_ACROSS
     )
     assert 0.2 < share < 0.5
-    expected = plain_d_min * (1.0 + share) if prices_unseen else plain_d_min
-    assert policy.d_min_m(context) == pytest.approx(expected)
+    assert policy.priced_d_min_m(context) == pytest.approx(plain_d_min * (1.0 + share))
     d_robot = context.path.priced_length_m
     assert plain_d_min + 10.0 < d_robot < plain_d_min * (1.0 + share) + 10.0
-    assert policy.triggered(d_robot, policy.d_min_m(context)) is not prices_unseen
-    if prices_unseen:
-        assert policy.revise(context) is None and not policy.decisions
+    assert policy.out_of_sight_only(context, d_robot)
+    revised = policy.revise(context)
+    if "road" in out_of_sight:  # Eq. 2 alone: the random method relaxes the road in sight
+        (decision,) = policy.decisions
+        assert revised is not None and decision.chosen.label == "road"
+        assert decision.trigger == "out of sight"
+    else:
+        assert revised is None and not policy.decisions
 
 
-def test_d_min_is_the_papers_manhattan_distance_at_unseen_cost_1():
+def test_the_priced_d_min_is_the_papers_manhattan_distance_at_unseen_cost_1():
     context, cost_map = _context_goal_out_of_sight(1.0)
     policy = RelaxationPolicy(RelaxationConfig(), SIDEWALKS_ONLY, 100.0, cost_map)
-    assert policy.d_min_m(context) == abs(GOAL_ACROSS[0] - START[0]) + abs(
+    assert policy.priced_d_min_m(context) == abs(GOAL_ACROSS[0] - START[0]) + abs(
         GOAL_ACROSS[1] - START[1]
     )
+    assert not policy.out_of_sight_only(context, math.inf)
+
+
+def test_an_unknown_class_to_relax_out_of_sight_is_refused():
+    with pytest.raises(ConfigError, match="relax_out_of_sight"):
+        RelaxationConfig(relax_out_of_sight=("crosswalk", "lava"))
