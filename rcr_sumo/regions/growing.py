@@ -38,17 +38,17 @@ on a whole town.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import chain
 
 import numpy as np
 from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from rcr_sumo.errors import MapError, require_positive
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.regions.instances import split_instances as split_instances  # re-exported
 
 NO_REGION = -1
 _LOCAL_BITS = 14  # a tile has at most 2**14 components (checked)
@@ -123,9 +123,11 @@ class RegionMap:
     semantic_map: SemanticMap
     regions: tuple[Region, ...]
     adjacency: AdjacencyArrays
-    cells_sorted: np.ndarray  # flat cell indices grouped by region (CSR with cell_offsets)
-    cell_offsets: np.ndarray  # region i owns cells_sorted[cell_offsets[i]:cell_offsets[i+1]]
-    _codes: np.ndarray  # int32 grid: tile << _LOCAL_BITS | local id, -1 none
+    # Cells and codes (tile << _LOCAL_BITS | local id, -1 none) are kept tile by tile: a
+    # regrow makes new arrays for the tiles it touched and shares the others' (read-only)
+    # with the previous map, so it copies no whole-map array.
+    _tiles: Mapping[int, _TileRegions]
+    _tiling: _Tiling
     _tile_offsets: np.ndarray  # index of the first region of each tile
 
     @cached_property
@@ -135,7 +137,8 @@ class RegionMap:
     @cached_property
     def region_of_cell(self) -> np.ndarray:
         """int32 (rows, cols): region index of every cell, -1 none (built on first use)."""
-        out = self._index_of_codes(self._codes)
+        rows, cols = self.semantic_map.shape
+        out = self._index_of_codes(self._codes_in(0, rows, 0, cols))
         out.setflags(write=False)
         return out
 
@@ -157,7 +160,11 @@ class RegionMap:
 
     def cells_of(self, index: int) -> np.ndarray:
         """Flat cell indices (``row * cols + col``) of region ``index``, row-major."""
-        return self.cells_sorted[self.cell_offsets[index] : self.cell_offsets[index + 1]]
+        # the last tile whose first region is at or before ``index`` (empty tiles skipped)
+        tile = int(np.searchsorted(self._tile_offsets, index, side="right")) - 1
+        part = self._tiles[tile]
+        local = index - int(self._tile_offsets[tile])
+        return part.cells[part.offsets[local] : part.offsets[local + 1]]
 
     def index_at_cells(self, row, col) -> np.ndarray:
         """Region indices of cells (arrays; -1 off the map or no region)."""
@@ -165,7 +172,7 @@ class RegionMap:
         row, col = np.asarray(row), np.asarray(col)
         inside = smap.contains_cell(row, col)
         codes = np.where(
-            inside, self._codes[np.where(inside, row, 0), np.where(inside, col, 0)], -1
+            inside, self._codes_at(np.where(inside, row, 0), np.where(inside, col, 0)), -1
         )
         return self._index_of_codes(codes)
 
@@ -187,7 +194,7 @@ class RegionMap:
         c0, c1 = max(0, col - reach), min(cols, col + reach + 1)
         if r0 >= r1 or c0 >= c1:
             return None
-        window = self._codes[r0:r1, c0:c1]
+        window = self._codes_in(r0, r1, c0, c1)
         wr, wc = np.nonzero(window >= 0)
         if wr.size == 0:
             return None
@@ -196,6 +203,30 @@ class RegionMap:
         if distance_sq[best] * smap.resolution_m**2 > max_distance_m**2:
             return None
         return self.regions[int(self._index_of_codes(window[wr[best], wc[best]]))]
+
+    def _codes_at(self, row: np.ndarray, col: np.ndarray) -> np.ndarray:
+        """The codes of cells on the map (arrays), read from their tiles."""
+        t, n_x = self._tiling.tile_cells, self._tiling.n_x
+        tile = (row // t) * n_x + col // t
+        out = np.empty(np.shape(row), np.int32)
+        for one in np.unique(tile):
+            here = tile == one
+            out[here] = self._tiles[int(one)].codes[row[here] % t, col[here] % t]
+        return out
+
+    def _codes_in(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """The codes of a window of the map (a new array), put together from its tiles."""
+        tiling = self._tiling
+        out = np.empty((r1 - r0, c1 - c0), np.int32)
+        for tile in tiling.tiles_touching((slice(r0, r1), slice(c0, c1))):
+            rows, cols = tiling.window(tile)
+            ra, rb = max(r0, rows.start), min(r1, rows.stop)
+            ca, cb = max(c0, cols.start), min(c1, cols.stop)
+            codes = self._tiles[tile].codes
+            out[ra - r0 : rb - r0, ca - c0 : cb - c0] = codes[
+                ra - rows.start : rb - rows.start, ca - cols.start : cb - cols.start
+            ]
+        return out
 
     def _index_of_codes(self, codes) -> np.ndarray:
         codes = np.asarray(codes)
@@ -224,7 +255,7 @@ class _TileRegions:
     regions: tuple[Region, ...]
     cells: np.ndarray  # global flat cell indices grouped by local region
     offsets: np.ndarray  # local region i owns cells[offsets[i]:offsets[i+1]]
-    sizes: np.ndarray  # cells per local region
+    codes: np.ndarray  # int32, the tile's window: tile << _LOCAL_BITS | local id, -1 none
 
 
 @dataclass(frozen=True)
@@ -243,6 +274,8 @@ class RegionGrower:
 
     ``grow(map, known, changed)`` with ``changed`` = the (row slice, col slice) window where
     labels, segments or ``known`` differ from the previous call; None recomputes everything.
+    ``changed_cells`` (bool, the window's shape) narrows it to the cells that differ: a tile
+    the window touches but none of them lies in keeps its regions as they are.
     The grower assumes one grid geometry; a map of another shape starts afresh.
     """
 
@@ -258,6 +291,7 @@ class RegionGrower:
         semantic_map: SemanticMap,
         known: np.ndarray | None = None,
         changed: tuple[slice, slice] | None = None,
+        changed_cells: np.ndarray | None = None,
     ) -> RegionMap:
         if known is not None and np.shape(known) != semantic_map.shape:
             raise MapError(
@@ -268,7 +302,10 @@ class RegionGrower:
             self._reset(semantic_map, geometry)
             changed = None
         tiling = self._tiling
-        dirty = tiling.all_tiles() if changed is None else tiling.tiles_touching(changed)
+        if changed is None:
+            dirty = tiling.all_tiles()
+        else:
+            dirty = tiling.tiles_touching(changed, changed_cells)
         for tile in dirty:
             self._grow_tile(semantic_map, known, tile)
         for tile in tiling.with_backward_neighbours(dirty):
@@ -298,8 +335,12 @@ class RegionGrower:
         local, comp_key, comp_rank = _components_by_key(key)
         if len(comp_key) > _LOCAL_MASK:
             raise MapError("a tile holds too many regions; use a smaller tile_size_m")
-        self._codes[window] = np.where(local >= 0, (tile << _LOCAL_BITS) | local, -1)
-        self._tiles[tile] = _tile_regions(semantic_map, window, local, comp_key, comp_rank, n_tiles)
+        codes = np.where(local >= 0, (tile << _LOCAL_BITS) | local, -1).astype(np.int32)
+        codes.setflags(write=False)
+        self._codes[window] = codes
+        self._tiles[tile] = _tile_regions(
+            semantic_map, window, local, comp_key, comp_rank, n_tiles, codes
+        )
 
     def _adjacency_of_tile(self, semantic_map: SemanticMap, tile: int) -> _TileAdjacency:
         rows, cols = semantic_map.shape
@@ -344,20 +385,10 @@ class RegionGrower:
         for tile, found in self._tiles.items():
             counts[tile] = len(found.regions)
         tile_offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        order = sorted(self._tiles)
-        tiles = [self._tiles[t] for t in order]
-        regions = tuple(chain.from_iterable(t.regions for t in tiles))
-        cells = [t.cells for t in tiles]
-        sizes = [t.sizes for t in tiles]
-        cells_sorted = np.concatenate(cells) if cells else np.zeros(0, np.int64)
-        sizes_all = np.concatenate(sizes) if sizes else np.zeros(0, np.int64)
-        cell_offsets = np.concatenate([[0], np.cumsum(sizes_all)])
-        codes = self._codes.copy()
-        codes.setflags(write=False)
+        tiles = dict(sorted(self._tiles.items()))
+        regions = tuple(chain.from_iterable(t.regions for t in tiles.values()))
         adjacency = self._merged_adjacency(tile_offsets)
-        return RegionMap(
-            semantic_map, regions, adjacency, cells_sorted, cell_offsets, codes, tile_offsets
-        )
+        return RegionMap(semantic_map, regions, adjacency, tiles, tiling, tile_offsets)
 
     def _merged_adjacency(self, tile_offsets: np.ndarray) -> AdjacencyArrays:
         parts = [a for a in self._tile_adjacency.values() if a.first.size]
@@ -414,18 +445,28 @@ class _Tiling:
             tx * t, min(self.cols, (tx + 1) * t)
         )
 
-    def tiles_touching(self, window: tuple[slice, slice]) -> list[int]:
+    def tiles_touching(
+        self, window: tuple[slice, slice], cells: np.ndarray | None = None
+    ) -> list[int]:
+        """The tiles the window overlaps; with ``cells`` (bool, the window's shape), only
+        those holding one of its True cells."""
         r_slice, c_slice = window
-        r0, r1 = max(0, r_slice.start or 0), min(self.rows, r_slice.stop or self.rows)
-        c0, c1 = max(0, c_slice.start or 0), min(self.cols, c_slice.stop or self.cols)
+        wr0, wc0 = r_slice.start or 0, c_slice.start or 0
+        r0, r1 = max(0, wr0), min(self.rows, r_slice.stop or self.rows)
+        c0, c1 = max(0, wc0), min(self.cols, c_slice.stop or self.cols)
         if r0 >= r1 or c0 >= c1:
             return []
         t = self.tile_cells
-        return [
-            ty * self.n_x + tx
-            for ty in range(r0 // t, (r1 - 1) // t + 1)
-            for tx in range(c0 // t, (c1 - 1) // t + 1)
-        ]
+        tiles = []
+        for ty in range(r0 // t, (r1 - 1) // t + 1):
+            for tx in range(c0 // t, (c1 - 1) // t + 1):
+                if cells is not None:
+                    rows = slice(max(r0, ty * t) - wr0, min(r1, (ty + 1) * t) - wr0)
+                    cols = slice(max(c0, tx * t) - wc0, min(c1, (tx + 1) * t) - wc0)
+                    if not cells[rows, cols].any():
+                        continue
+                tiles.append(ty * self.n_x + tx)
+        return tiles
 
     def with_backward_neighbours(self, tiles) -> list[int]:
         """The tiles plus those whose forward cell pairs reach into them.
@@ -474,10 +515,10 @@ def _components_by_key(key: np.ndarray) -> tuple[np.ndarray, list[int], list[int
     return local, comp_key, comp_rank
 
 
-def _tile_regions(semantic_map, window, local, comp_key, comp_rank, n_tiles) -> _TileRegions:
+def _tile_regions(semantic_map, window, local, comp_key, comp_rank, n_tiles, codes) -> _TileRegions:
     n = len(comp_key)
     if n == 0:
-        return _TileRegions((), np.zeros(0, np.int64), np.zeros(1, np.int64), np.zeros(0, np.int64))
+        return _TileRegions((), np.zeros(0, np.int64), np.zeros(1, np.int64), codes)
     cols = semantic_map.shape[1]
     r_slice, c_slice = window
     lr, lc = np.nonzero(local >= 0)
@@ -509,78 +550,4 @@ def _tile_regions(semantic_map, window, local, comp_key, comp_rank, n_tiles) -> 
                 centre_xy_m=(float(centre_x[i]), float(centre_y[i])),
             )
         )
-    return _TileRegions(tuple(regions), cells, offsets, counts)
-
-
-def split_instances(semantic_map: SemanticMap) -> SemanticMap:
-    """The map with its segment layer refined into instances: one id per connected piece.
-
-    A SUMO street (one segment id) holds both its sidewalks and its carriageway; as regions
-    they should be separate instances (this sidewalk, that sidewalk), as an instance-
-    segmenting sensor would report them. Instances are the 4-connected components of equal
-    (label, segment) over the whole ground-truth map, numbered in the order of
-    (segment, label, first cell): a function of the map alone. Cells of buildings and
-    UNKNOWN keep -1. Without a segment layer, every connected blob of a label is an instance.
-    ``metadata["instance_segments"]`` maps each instance to its original segment.
-    """
-    labels = semantic_map.labels
-    segments = (
-        semantic_map.segments
-        if semantic_map.segments is not None
-        else np.full(labels.shape, -1, np.int32)
-    )
-    walkable = (labels != Label.BUILDING) & (labels != Label.UNKNOWN)
-    key = np.where(walkable, (segments.astype(np.int64) + 1) * _N_LABELS + labels, -1)
-    component = _global_components(key)
-    flat_comp = component.ravel()
-    flat_key = key.ravel()
-    cells = np.flatnonzero(flat_comp >= 0)
-    comp = flat_comp[cells]
-    n = int(comp.max()) + 1 if comp.size else 0
-    first_cell = np.full(n, np.iinfo(np.int64).max)
-    np.minimum.at(first_cell, comp, cells)
-    comp_key = flat_key[first_cell] if n else np.zeros(0, np.int64)
-    comp_segment = comp_key // _N_LABELS - 1
-    comp_label = comp_key % _N_LABELS
-    order = np.lexsort((first_cell, comp_label, comp_segment))
-    instance_of_comp = np.empty(n, np.int64)
-    instance_of_comp[order] = np.arange(n)
-    instances = np.full(labels.size, -1, np.int32)
-    instances[cells] = instance_of_comp[comp]
-    metadata = dict(semantic_map.metadata)
-    metadata["instance_segments"] = comp_segment[order].tolist()
-    return SemanticMap(
-        labels,
-        semantic_map.resolution_m,
-        semantic_map.origin_xy_m,
-        metadata,
-        instances.reshape(labels.shape),
-    )
-
-
-def _global_components(key: np.ndarray) -> np.ndarray:
-    """4-connected components of equal key >= 0 over a whole grid (-1 elsewhere).
-
-    Only cells with a key are graph nodes (on a town, UNKNOWN and buildings are most of
-    the grid), so the C-backed connected-components pass stays small.
-    """
-    rows, cols = key.shape
-    flat = key.ravel()
-    node_of_cell = np.full(flat.size, -1, np.int64)
-    cells = np.flatnonzero(flat >= 0)
-    node_of_cell[cells] = np.arange(cells.size)
-    grid = node_of_cell.reshape(rows, cols)
-    sources, targets = [], []
-    for a, b in ((grid[:, :-1], grid[:, 1:]), (grid[:-1, :], grid[1:, :])):
-        a, b = a.ravel(), b.ravel()
-        both = (a >= 0) & (b >= 0)
-        a, b = a[both], b[both]
-        same = flat[cells[a]] == flat[cells[b]]
-        sources.append(a[same])
-        targets.append(b[same])
-    a, b = np.concatenate(sources), np.concatenate(targets)
-    graph = coo_matrix((np.ones(a.size, np.int8), (a, b)), shape=(cells.size, cells.size)).tocsr()
-    _, component = connected_components(graph, directed=False)
-    out = np.full(flat.size, -1, np.int64)
-    out[cells] = component
-    return out.reshape(rows, cols)
+    return _TileRegions(tuple(regions), cells, offsets, codes)

@@ -126,3 +126,46 @@ def test_incremental_growth_equals_full_growth(seed):
         assert [r.name for r in incremental.regions] == [r.name for r in full.regions]
         assert np.array_equal(incremental.region_of_cell, full.region_of_cell)
         assert incremental.adjacencies == full.adjacencies
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_growth_narrowed_to_changed_cells_equals_full_growth(seed):
+    """Told exactly which cells of the window changed, the grower regrows only their tiles
+    (the others' arrays are the previous map's) and still matches a full growth."""
+    rng = np.random.default_rng(seed)
+    config = RegionConfig(tile_size_m=2.0)  # 4 x 4 cells: a 12 x 12 grid has 9 tiles
+    labels = rng.integers(0, 5, (12, 12)).astype(np.uint8)
+    known = rng.random((12, 12)) < 0.5
+    grower = RegionGrower(config)
+    previous = grower.grow(SemanticMap(labels.copy(), 0.5, (0.0, 0.0)), known)
+    for _ in range(3):
+        r0, c0 = rng.integers(0, 12, 2)
+        r1, c1 = min(12, r0 + rng.integers(1, 9)), min(12, c0 + rng.integers(1, 9))
+        window = (slice(r0, r1), slice(c0, c1))
+        before_known, before_labels = known.copy(), labels.copy()
+        flip = rng.random((r1 - r0, c1 - c0)) < 0.1  # a few cells of the window change
+        known[window] |= flip
+        labels[window] = np.where(flip, rng.integers(0, 5, flip.shape), labels[window])
+        changed = (known[window] != before_known[window]) | (
+            labels[window] != before_labels[window]
+        )
+        smap = SemanticMap(labels.copy(), 0.5, (0.0, 0.0))
+        incremental = grower.grow(smap, known, window, changed)
+        full = grow_regions(smap, config, known)
+        assert [r for r in incremental.regions] == [r for r in full.regions]
+        assert np.array_equal(incremental.region_of_cell, full.region_of_cell)
+        assert incremental.adjacencies == full.adjacencies
+        for i in range(len(full.regions)):
+            assert np.array_equal(incremental.cells_of(i), full.cells_of(i))
+        rows, cols = np.nonzero(np.ones((12, 12), bool))
+        assert np.array_equal(
+            incremental.index_at_cells(rows, cols), full.index_at_cells(rows, cols)
+        )
+        for tile in range(9):
+            ty, tx = divmod(tile, 3)
+            cells = np.zeros((12, 12), bool)
+            cells[window] = changed
+            if not cells[4 * ty : 4 * ty + 4, 4 * tx : 4 * tx + 4].any():
+                assert incremental._tiles[tile] is previous._tiles[tile]  # not regrown
+        previous = incremental
