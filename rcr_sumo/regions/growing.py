@@ -471,13 +471,14 @@ class _Tiling:
     def with_backward_neighbours(self, tiles) -> list[int]:
         """The tiles plus those whose forward cell pairs reach into them.
 
-        Forward pairs go right and up, so the left and lower neighbours count; the set is
-        kept a little wider (diagonal and right neighbours too), which costs nothing much.
+        Forward pairs go one column right or one row on (``_FORWARD_OFFSETS_4``), so only
+        the tile to the left and the one a row back hold pairs ending in a tile; any other
+        tile's pairs, recomputed, would come out as they were.
         """
         out = set()
         for tile in tiles:
             ty, tx = divmod(tile, self.n_x)
-            for dy, dx in ((0, 0), (0, -1), (0, 1), (-1, 0), (-1, -1), (-1, 1)):
+            for dy, dx in ((0, 0), (0, -1), (-1, 0)):
                 y, x = ty + dy, tx + dx
                 if 0 <= y < self.n_y and 0 <= x < self.n_x:
                     out.add(y * self.n_x + x)
