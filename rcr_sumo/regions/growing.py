@@ -500,20 +500,31 @@ def _components_by_key(key: np.ndarray) -> tuple[np.ndarray, list[int], list[int
             return local, comp_key, comp_rank
         labelled, count = ndimage.label(np.ones(key.shape, bool), structure=_CROSS)
         return labelled.astype(np.int64) - 1, [lowest] * count, list(range(count))
-    values, inverse = np.unique(key, return_inverse=True)
-    inverse = inverse.reshape(key.shape)
-    boxes = ndimage.find_objects(inverse + 1)
-    for i, value in enumerate(values):
-        if value < 0 or boxes[i] is None:
-            continue
-        box = boxes[i]
-        labelled, count = ndimage.label(inverse[box] == i, structure=_CROSS)
-        target = local[box]
-        mask = labelled > 0
-        target[mask] = labelled[mask] - 1 + len(comp_key)
-        comp_key.extend([int(value)] * count)
-        comp_rank.extend(range(count))
-    return local, comp_key, comp_rank
+    # One labelling for all keys: on a grid of twice the resolution, a cell sits at (2r, 2c)
+    # and the point between two side neighbours is set only when they share a key, so
+    # 4-connected pieces there are the pieces of equal key here. A piece's first point in
+    # raster order is one of its cells, so ndimage numbers pieces in the raster order of
+    # their first cell, as it would key by key.
+    h, w = key.shape
+    has = key >= 0
+    fine = np.zeros((2 * h - 1, 2 * w - 1), bool)
+    fine[::2, ::2] = has
+    fine[::2, 1::2] = has[:, :-1] & (key[:, :-1] == key[:, 1:])
+    fine[1::2, ::2] = has[:-1, :] & (key[:-1, :] == key[1:, :])
+    labelled, count = ndimage.label(fine, structure=_CROSS)
+    piece = labelled[::2, ::2].astype(np.int64) - 1  # -1 where no key
+    piece_key = np.empty(count, np.int64)
+    piece_key[piece[has]] = key[has]  # all cells of a piece share its key
+    # numbered key by key (ascending), in raster order within a key
+    order = np.argsort(piece_key, kind="stable")
+    number = np.empty(count, np.int64)
+    number[order] = np.arange(count)
+    local[has] = number[piece[has]]
+    sorted_keys = piece_key[order]
+    first_of_key = np.flatnonzero(np.concatenate([[True], sorted_keys[1:] != sorted_keys[:-1]]))
+    sizes = np.diff(np.concatenate([first_of_key, [count]]))
+    comp_rank = (np.arange(count) - np.repeat(first_of_key, sizes)).tolist()
+    return local, sorted_keys.tolist(), comp_rank
 
 
 def _tile_regions(semantic_map, window, local, comp_key, comp_rank, n_tiles, codes) -> _TileRegions:

@@ -169,3 +169,45 @@ def test_growth_narrowed_to_changed_cells_equals_full_growth(seed):
             if not cells[4 * ty : 4 * ty + 4, 4 * tx : 4 * tx + 4].any():
                 assert incremental._tiles[tile] is previous._tiles[tile]  # not regrown
         previous = incremental
+
+
+def _pieces_by_flood_fill(key):
+    """The reference numbering: pieces of equal key >= 0 (4-connected), key by key in
+    ascending order, within a key in the raster order of their first cell."""
+    h, w = key.shape
+    piece = np.full(key.shape, -1)
+    firsts = []  # (key, first cell) per piece, in discovery (raster) order
+    for r in range(h):
+        for c in range(w):
+            if key[r, c] < 0 or piece[r, c] >= 0:
+                continue
+            piece[r, c] = len(firsts)
+            stack = [(r, c)]
+            while stack:
+                y, x = stack.pop()
+                for ny, nx in ((y - 1, x), (y + 1, x), (y, x - 1), (y, x + 1)):
+                    if 0 <= ny < h and 0 <= nx < w and piece[ny, nx] < 0:
+                        if key[ny, nx] == key[r, c]:
+                            piece[ny, nx] = len(firsts)
+                            stack.append((ny, nx))
+            firsts.append((int(key[r, c]), r * w + c))
+    order = sorted(range(len(firsts)), key=lambda i: firsts[i])
+    number = {old: new for new, old in enumerate(order)}
+    local = np.vectorize(lambda p: number.get(p, -1))(piece)
+    keys = [firsts[i][0] for i in order]
+    ranks = [keys[:i].count(k) for i, k in enumerate(keys)]
+    return local, keys, ranks
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 9), st.integers(1, 9))
+def test_pieces_of_a_tile_are_numbered_key_by_key_in_raster_order(seed, h, w):
+    from rcr_sumo.regions.growing import _components_by_key
+
+    key = np.random.default_rng(seed).integers(-1, 3, (h, w)) * 7  # -7: no region
+    key[key < 0] = -1
+    local, keys, ranks = _components_by_key(key)
+    expected_local, expected_keys, expected_ranks = _pieces_by_flood_fill(key)
+    assert np.array_equal(local, expected_local)
+    assert keys == expected_keys
+    assert ranks == expected_ranks
