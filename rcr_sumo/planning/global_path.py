@@ -313,15 +313,16 @@ def _grid_graph(corridor: Corridor):
     """
     allowed = corridor.allowed
     h, w = allowed.shape
-    window_rc = np.argwhere(allowed)
+    flat = np.flatnonzero(allowed)  # row-major: the local indices' order
+    n = flat.size
+    window_rc = np.stack(np.divmod(flat, w), axis=1)
     local_of_window = np.full(allowed.shape, -1, np.int64)
-    local_of_window[window_rc[:, 0], window_rc[:, 1]] = np.arange(len(window_rc))
-    n = len(window_rc)
+    local_of_window.ravel()[flat] = np.arange(n)
     res = corridor.resolution_m
     # Up to four forward edges per cell, in the order their targets' local indices come
     # (right, then the next row's left, middle, right): read row by row, the table is the
     # CSR matrix with sorted indices, as scipy's own conversion would have made it.
-    targets = np.full((n, len(_FORWARD_OFFSETS_8)), -1, np.int64)
+    targets = np.full((n, len(_FORWARD_OFFSETS_8)), -1, np.int32)  # scipy keeps int32 indices
     weights = np.zeros((n, len(_FORWARD_OFFSETS_8)))
     for k, (dr, dc) in enumerate(_FORWARD_OFFSETS_8):
         c_lo, c_hi = max(0, -dc), w - max(0, dc)
@@ -335,7 +336,11 @@ def _grid_graph(corridor: Corridor):
         step_m = res * math.hypot(dr, dc)
         weights[source, k] = step_m * (corridor.cost[here][edge] + corridor.cost[there][edge]) / 2
     present = targets >= 0
-    indptr = np.concatenate([[0], np.cumsum(present.sum(axis=1))])
+    # edges per cell summed column by column: a row-wise sum over 4 columns is slower
+    counts = present[:, 0].astype(np.int64)
+    for k in range(1, len(_FORWARD_OFFSETS_8)):
+        counts += present[:, k]
+    indptr = np.concatenate([[0], np.cumsum(counts)])
     graph = csr_matrix((weights[present], targets[present], indptr), shape=(n, n))
     return graph, local_of_window, window_rc
 

@@ -152,3 +152,31 @@ def test_the_priced_length_counts_each_unseen_metre_at_its_cost():
 def test_unseen_cost_below_one_is_refused():
     with pytest.raises(ConfigError, match="unseen_cost = 0.5: must be a number >= 1"):
         CostMapConfig(unseen_cost=0.5)
+
+
+def test_grid_graph_holds_each_step_once_with_its_mean_cost_and_no_cut_corner():
+    """The CSR graph, built with numpy, against the edges listed one by one."""
+    import math
+
+    from rcr_sumo.planning.global_path import Corridor, _grid_graph
+
+    rng = np.random.default_rng(5)
+    allowed = rng.random((9, 11)) < 0.7
+    cost = np.where(allowed, 1.0 + rng.random(allowed.shape), np.inf)
+    corridor = Corridor(2, 3, allowed, cost, 0.5, (0.0, 0.0))
+    graph, local_of_window, window_of_local = _grid_graph(corridor)
+    assert [tuple(rc) for rc in window_of_local] == [tuple(rc) for rc in np.argwhere(allowed)]
+    expected = {}
+    for r, c in np.argwhere(allowed):
+        for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):
+            r2, c2 = r + dr, c + dc
+            if not (0 <= r2 < 9 and 0 <= c2 < 11 and allowed[r2, c2]):
+                continue
+            if dr and dc and not (allowed[r2, c] and allowed[r, c2]):
+                continue  # a diagonal between two blocked cells
+            weight = 0.5 * math.hypot(dr, dc) * (cost[r, c] + cost[r2, c2]) / 2
+            expected[(local_of_window[r, c], local_of_window[r2, c2])] = weight
+    coo = graph.tocoo()
+    got = {(int(i), int(j)): float(v) for i, j, v in zip(coo.row, coo.col, coo.data, strict=True)}
+    assert got == expected
+    assert graph.has_sorted_indices
