@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rcr_sumo.errors import ConversionError, InputError
+from rcr_sumo.maps.convert_clip import LonLatBox
 from rcr_sumo.maps.convert_grid import GridSpec, generate_grid_net, grid_polygons, netgenerate_args
-from rcr_sumo.maps.convert_osm import LonLatBox, write_osm_xml
+from rcr_sumo.maps.convert_osm import header_box, write_osm_xml
 from rcr_sumo.maps.convert_polygons import read_label_polygons, write_polygons
 from rcr_sumo.maps.nets import NetFiles
 from rcr_sumo.sumo_tools import run_program, sumo_home
@@ -252,7 +253,7 @@ def osm_netconvert_args(osm_name: str, net_name: str, box: LonLatBox | None = No
         "--output-file", net_name,
     ]  # fmt: skip
     if box is not None:
-        # The osmium crop keeps whole ways; this cuts the streets reaching far out of the box.
+        # The osmium step clips network ways at the box already; this keeps netconvert to it.
         args += ["--keep-edges.in-geo-boundary", box.as_option()]
     return args
 
@@ -370,7 +371,9 @@ def _work_folder(staging: Path) -> Path:
 def _convert_osm(
     source: Path, kind: str, staging: Path, files: NetFiles, bbox: str | None
 ) -> tuple[NetStats, list[str]]:
-    box = LonLatBox.parse(bbox) if bbox is not None else None
+    # --bbox, else the extract's own bounds: ways run on past them (see convert_osm).
+    user_box = LonLatBox.parse(bbox) if bbox is not None else None
+    box = user_box or header_box(source, kind)
     work = _work_folder(staging)
     osm_xml = work / "town.osm"
     counts = write_osm_xml(source, kind, osm_xml, box)
@@ -383,7 +386,7 @@ def _convert_osm(
     try:
         _run_in(
             work,
-            osm_netconvert_args(osm_xml.name, net_rel, box),
+            osm_netconvert_args(osm_xml.name, net_rel, user_box),
             f"converting {source.name} with netconvert",
         )
     except ConversionError as error:

@@ -206,6 +206,29 @@ def test_small_street_converts(tmp_path):
     assert "OpenStreetMap contributors" in attribution
 
 
+def test_far_node_of_a_clipped_way_does_not_stretch_the_town(tmp_path):
+    """An extract keeps a street whole past its <bounds>: the net is clipped to the bounds."""
+    # A 1 km street inside the bounds whose way runs on to a node 20 km east (as in
+    # north-bayreuth.osm.gz), and a building straddling the east border, kept whole.
+    nodes, street = line_of_nodes(4, "residential").split("\n<way")
+    nodes += '<node id="90" lat="51.0" lon="14.2900"/>'
+    street = "<way" + street.replace('<tag k="highway"', '<nd ref="90"/><tag k="highway"')
+    corners = [(51.00002, 14.011), (51.00002, 14.0125), (51.00004, 14.0125), (51.00004, 14.011)]
+    nodes += "".join(
+        f'<node id="{80 + i}" lat="{lat}" lon="{lon}"/>' for i, (lat, lon) in enumerate(corners)
+    )
+    building = '<way id="200">' + "".join(f'<nd ref="{80 + i}"/>' for i in (0, 1, 2, 3, 0))
+    building += '<tag k="building" v="yes"/></way>'
+    bounds = '<bounds minlat="50.998" minlon="13.999" maxlat="51.002" maxlon="14.012"/>'
+    source = write_osm(tmp_path / "clipped.osm", f"{bounds}\n{nodes}\n{street}\n{building}")
+    result = convert_town(source, tmp_path / "clipped")
+    # the street reaches the east bound 0.012 deg (840 m) on; the far node is 20 km on
+    assert 800 < result.stats.width_m < 900, result.stats
+    assert result.stats.sidewalk_lanes > 0 and result.stats.building_polygons == 1
+    unclipped = write_osm(tmp_path / "unclipped.osm", f"{nodes}\n{street}")
+    assert convert_town(unclipped, tmp_path / "unclipped").stats.width_m > 19_000
+
+
 def test_real_osm_extract(tmp_path, monkeypatch, capsys):
     source = LAUFAMHOLZ_OSM
     out = tmp_path / "laufamholz"
