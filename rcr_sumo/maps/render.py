@@ -50,15 +50,57 @@ def nice_scale_length_m(width_m: float) -> float:
     return power
 
 
-def draw_semantic_map(ax, semantic: SemanticMap, *, legend: bool = True, scale_bar: bool = True):
-    """Draw the labels on ``ax`` in SUMO's x/y metres (north up)."""
+# A whole-map picture is about 1000 pixels across: more cells than this per side are never
+# seen, and matplotlib holds about 70 bytes per cell drawn (a 4000 x 4000 grid: 1.1 GB).
+MAX_DRAWN_CELLS = 1200
+
+
+def drawn_stride(shape: tuple[int, int], max_cells: int | None) -> int:
+    """Every how many cells one is drawn so that at most ``max_cells`` are drawn per side."""
+    if max_cells is None:
+        return 1
+    return max(1, -(-max(shape) // max_cells))  # ceiling division
+
+
+def label_counts(labels: np.ndarray, rows_per_chunk: int = 1024) -> np.ndarray:
+    """Cells per label value, counted a band of rows at a time.
+
+    ``np.bincount`` (and ``np.unique``) first copy the whole grid as 8-byte integers: 2.5 GB
+    for a town of 300 million cells. Band by band the copy stays small.
+    """
+    counts = np.zeros(len(Label), dtype=np.int64)
+    for row in range(0, labels.shape[0], rows_per_chunk):
+        band = labels[row : row + rows_per_chunk].ravel()
+        counts += np.bincount(band, minlength=len(Label))[: len(Label)]
+    return counts
+
+
+def draw_semantic_map(
+    ax,
+    semantic: SemanticMap,
+    *,
+    legend: bool = True,
+    scale_bar: bool = True,
+    max_cells: int | None = None,
+):
+    """Draw the labels on ``ax`` in SUMO's x/y metres (north up).
+
+    ``max_cells`` draws every k-th cell of every k-th row (nearest-neighbour, as matplotlib
+    shows a grid larger than the picture) so that at most that many are drawn per side; the
+    default draws every cell, for pictures that zoom in.
+    """
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
     colours = ListedColormap([LABEL_COLOURS[label] for label in Label])
     norm = BoundaryNorm(np.arange(len(Label) + 1) - 0.5, len(Label))
-    xmin, ymin, xmax, ymax = semantic.bounds_m
+    stride = drawn_stride(semantic.shape, max_cells)
+    drawn = semantic.labels[::stride, ::stride]  # a view: no copy of a big grid
+    xmin, ymin, _, _ = semantic.bounds_m
+    # Each drawn cell stands for a stride x stride block; the last block may overhang.
+    xmax = xmin + drawn.shape[1] * stride * semantic.resolution_m
+    ymax = ymin + drawn.shape[0] * stride * semantic.resolution_m
     ax.imshow(
-        semantic.labels,
+        drawn,
         origin="lower",
         extent=(xmin, xmax, ymin, ymax),
         cmap=colours,
@@ -69,7 +111,7 @@ def draw_semantic_map(ax, semantic: SemanticMap, *, legend: bool = True, scale_b
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
     if legend:
-        handles = label_legend_handles(np.unique(semantic.labels))
+        handles = label_legend_handles(np.flatnonzero(label_counts(semantic.labels)))
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     if scale_bar:
         draw_scale_bar(ax, semantic.resolution_m)
@@ -134,7 +176,7 @@ def render_semantic_map(
     fig_width_in = 9.0
     fig, ax = plt.subplots(figsize=(fig_width_in, min(max(fig_width_in * aspect * 0.78, 3.5), 14)))
     try:
-        draw_semantic_map(ax, semantic)
+        draw_semantic_map(ax, semantic, max_cells=MAX_DRAWN_CELLS)
         ax.set_title(
             title
             or f"{semantic.metadata.get('net', 'semantic map')} ({semantic.resolution_m:g} m cells)"
