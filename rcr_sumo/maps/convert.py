@@ -19,8 +19,9 @@ import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from xml.etree import ElementTree
 
 from rcr_sumo.errors import ConversionError, InputError
 from rcr_sumo.maps.convert_clip import LonLatBox
@@ -167,32 +168,76 @@ def staged_folder(target: Path, force: bool) -> Iterator[Path]:
 # --------------------------------------------------------------------------- net checks
 
 
-def _is_sidewalk(lane) -> bool:
-    return lane.getPermissions() == {"pedestrian"}
-
-
 def net_stats(net_path: Path, poly_path: Path | None = None) -> NetStats:
-    """Count a net's pedestrian infrastructure and its label polygons."""
-    import sumolib  # slow to import; only conversion and checks need it
+    """Count a net's pedestrian infrastructure and its label polygons.
 
-    try:
-        net = sumolib.net.readNet(str(net_path), withInternal=True)
-    except Exception as error:  # sumolib raises whatever its XML parser raises
-        raise ConversionError(f"cannot read the converted net {net_path}: {error}") from error
-    edges = net.getEdges(withInternal=True)
-    functions = [edge.getFunction() for edge in edges]
-    normal = [edge for edge, function in zip(edges, functions, strict=True) if function == ""]
+    The net is streamed, not read with sumolib: on a 9 x 8 km town sumolib's objects took
+    25 s and 230 MB per reading, for counts a single pass over the XML gives (the same
+    counts: lanes of normal edges whose sumolib permissions are ``{"pedestrian"}``).
+    """
+    counts = _count_net(net_path)
     polygons = read_label_polygons(poly_path) if poly_path and poly_path.exists() else []
-    (xmin, ymin, xmax, ymax) = net.getBoundary()
     return NetStats(
-        edges=len(normal),
-        sidewalk_lanes=sum(_is_sidewalk(lane) for edge in normal for lane in edge.getLanes()),
-        crossings=functions.count("crossing"),
-        walking_areas=functions.count("walkingarea"),
+        **counts,
         grass_polygons=sum(p.type == "grass" for p in polygons),
         building_polygons=sum(p.type == "building" for p in polygons),
-        width_m=float(xmax - xmin),
-        height_m=float(ymax - ymin),
+    )
+
+
+def _open_net(net_path: Path):
+    return gzip.open(net_path, "rb") if net_path.name.endswith(".gz") else open(net_path, "rb")
+
+
+def _count_net(net_path: Path) -> dict:
+    """Edges, sidewalk lanes, crossings, walking areas and size of a SUMO net, in one pass."""
+    from sumolib.net.lane import get_allowed  # sumolib's own reading of allow/disallow
+
+    functions: dict[str, int] = {}
+    sidewalks = 0
+    boundary = None
+    function = None
+    depth = 0
+    try:
+        with _open_net(net_path) as stream:
+            events = ElementTree.iterparse(stream, events=("start", "end"))
+            _, root = next(events)
+            for event, element in events:
+                if event == "end":
+                    depth -= 1
+                    if depth == 0:
+                        root.clear()  # done with this top-level element: keep memory flat
+                    continue
+                depth += 1
+                if element.tag == "edge":
+                    function = element.get("function", "")
+                    functions[function] = functions.get(function, 0) + 1
+                elif element.tag == "lane" and function == "":
+                    allowed = get_allowed(element.get("allow"), element.get("disallow"))
+                    sidewalks += allowed == {"pedestrian"}
+                elif element.tag == "location":
+                    boundary = element.get("convBoundary")
+    except (OSError, EOFError, ElementTree.ParseError, StopIteration) as error:
+        raise ConversionError(f"cannot read the converted net {net_path}: {error}") from error
+    if boundary is None:
+        raise ConversionError(f"cannot read the converted net {net_path}: it has no <location>")
+    xmin, ymin, xmax, ymax = (float(value) for value in boundary.split(","))
+    return {
+        "edges": functions.get("", 0),
+        "sidewalk_lanes": sidewalks,
+        "crossings": functions.get("crossing", 0),
+        "walking_areas": functions.get("walkingarea", 0),
+        "width_m": xmax - xmin,
+        "height_m": ymax - ymin,
+    }
+
+
+def with_polygons(stats: NetStats, poly_path: Path) -> NetStats:
+    """``stats`` with the polygon counts of ``poly_path`` (the net is not read again)."""
+    polygons = read_label_polygons(poly_path) if poly_path.exists() else []
+    return replace(
+        stats,
+        grass_polygons=sum(p.type == "grass" for p in polygons),
+        building_polygons=sum(p.type == "building" for p in polygons),
     )
 
 
@@ -408,7 +453,7 @@ def _convert_osm(
     if polygons:
         write_polygons(files.poly_path, polygons)
     shutil.rmtree(work)
-    return net_stats(files.net_path, files.poly_path), warnings
+    return with_polygons(stats, files.poly_path), warnings
 
 
 def _convert_opendrive(

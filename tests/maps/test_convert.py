@@ -229,6 +229,31 @@ def test_far_node_of_a_clipped_way_does_not_stretch_the_town(tmp_path):
     assert convert_town(unclipped, tmp_path / "unclipped").stats.width_m > 19_000
 
 
+def test_streamed_net_counts_are_sumolibs():
+    """net_stats streams the XML; it counts what a sumolib reading of the net counts."""
+    import sumolib
+
+    files = shipped_net_files("village")
+    stats = net_stats(files.net_path)
+    net = sumolib.net.readNet(str(files.net_path), withInternal=True)
+    edges = net.getEdges(withInternal=True)
+    functions = [edge.getFunction() for edge in edges]
+    normal = [edge for edge, function in zip(edges, functions, strict=True) if function == ""]
+    sidewalks = [
+        lane
+        for edge in normal
+        for lane in edge.getLanes()
+        if lane.getPermissions() == {"pedestrian"}
+    ]
+    xmin, ymin, xmax, ymax = net.getBoundary()
+    assert (stats.edges, stats.sidewalk_lanes) == (len(normal), len(sidewalks))
+    assert (stats.crossings, stats.walking_areas) == (
+        functions.count("crossing"),
+        functions.count("walkingarea"),
+    )
+    assert (stats.width_m, stats.height_m) == (xmax - xmin, ymax - ymin)
+
+
 def test_real_osm_extract(tmp_path, monkeypatch, capsys):
     source = LAUFAMHOLZ_OSM
     out = tmp_path / "laufamholz"
