@@ -1,7 +1,7 @@
 """``rcr-sumo map NET -o map.png``: rasterise a net and render its semantic map.
 
-A big town is drawn within ``--memory-mb``: what reading the net took (measured as the
-process's peak resident memory), plus the raster (estimated, see
+A big town is drawn within ``--memory-mb``: what the process holds after reading the net
+(measured: its resident memory), plus the raster (estimated, see
 :mod:`rcr_sumo.maps.overview`), plus drawing it (measured once, :data:`DRAWING_MB`), must
 fit; if the raster at ``--resolution`` does not, a coarser overview is drawn and the
 chosen resolution printed. ``--bbox`` draws a part of the town at ``--resolution``.
@@ -10,7 +10,9 @@ chosen resolution printed. ``--bbox`` draws a part of the town at ``--resolution
 from __future__ import annotations
 
 import argparse
+import os
 import resource
+import sys
 from pathlib import Path
 
 from rcr_sumo.caches import add_cache_dir_option, cache_root
@@ -54,7 +56,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--bbox",
         default=None,
         metavar="XMIN,YMIN,XMAX,YMAX",
-        help="draw only this part of the net (x/y metres of the net) at --resolution",
+        help="draw only this part of the net (x/y metres of the net) at --resolution; "
+        "write --bbox=-10,0,200,100 when XMIN is negative",
     )
     parser.add_argument(
         "--save-map",
@@ -106,9 +109,19 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def peak_memory_mb() -> float:
-    """This process's peak resident memory so far (Linux reports kilobytes)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+def resident_memory_mb() -> float:
+    """This process's resident memory now: what it holds before the raster is made.
+
+    Linux's /proc; elsewhere the peak so far (ru_maxrss, kilobytes on Linux, bytes on
+    macOS), which can only overstate it. Not ru_maxrss on Linux: a child process inherits
+    its parent's peak across fork and exec, so in a worker it says nothing about the map.
+    """
+    try:
+        resident_pages = int(Path("/proc/self/statm").read_text().split()[1])
+        return resident_pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, IndexError):
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return peak / 2**20 if sys.platform == "darwin" else peak / 1024
 
 
 def _resolution_within_budget(args, elements, area, name: str) -> float:
@@ -116,7 +129,7 @@ def _resolution_within_budget(args, elements, area, name: str) -> float:
     finest coarser one that does (printed); an error if none does."""
     from rcr_sumo.maps import overview
 
-    used_mb = peak_memory_mb() + DRAWING_MB
+    used_mb = resident_memory_mb() + DRAWING_MB
     available = (args.memory_mb - used_mb) * 2**20
     resolution_m = overview.fitting_resolution(elements, area, args.resolution, available)
     if resolution_m is None:
@@ -150,4 +163,5 @@ def _print_summary(name: str, semantic, is_part: bool) -> None:
     rows, cols = semantic.shape
     xmin, ymin, xmax, ymax = semantic.bounds_m
     where = f" of x {xmin:g}..{xmax:g} m, y {ymin:g}..{ymax:g} m" if is_part else ""
+    summary = summary or "no mapped ground"
     print(f"{name}: {cols} x {rows} cells of {semantic.resolution_m:g} m{where}; {summary}")

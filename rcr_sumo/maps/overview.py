@@ -83,9 +83,6 @@ class XYBox:
         )
         return box if box.xmin < box.xmax and box.ymin < box.ymax else None
 
-    def describe(self) -> str:
-        return f"{self.xmin:.0f},{self.ymin:.0f},{self.xmax:.0f},{self.ymax:.0f}"
-
 
 def town_area(elements: list[MapElement], margin_m: float = DEFAULT_MARGIN_M) -> XYBox:
     """The area the whole map covers (the net plus its margin; polygons do not stretch it)."""
@@ -208,8 +205,9 @@ def part_map(
     inside = elements_in(elements, part)
     if not inside:
         raise InputError(
-            f"--bbox {part.describe()} holds no part of the net (no lane, crossing, walking "
-            "area or polygon); choose an area with streets"
+            f"--bbox: x {part.xmin:.0f}..{part.xmax:.0f} m, y {part.ymin:.0f}..{part.ymax:.0f} m "
+            "of the net's map hold no lane, crossing, walking area or polygon; choose an area "
+            "with streets"
         )
     metadata = net_metadata(net_files, source_digest(net_files))
     metadata["bbox_m"] = list(part.bounds)

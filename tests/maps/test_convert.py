@@ -121,6 +121,15 @@ def test_empty_extract(tmp_path, monkeypatch, capsys):
     assert_clean_failure(code, err, tmp_path, "holds no ways")
 
 
+def test_unsorted_extract_with_bounds(tmp_path, monkeypatch, capsys):
+    # Clipping to the bounds needs each way's nodes before it (osmium sort fixes the file).
+    nodes, way = line_of_nodes(2, "residential").split("\n<way")
+    bounds = '<bounds minlat="50.99" minlon="13.99" maxlat="51.01" maxlon="14.02"/>'
+    source = write_osm(tmp_path / "unsorted.osm", f"{bounds}\n<way{way}\n{nodes}")
+    code, _, err = run_convert([str(source), "-o", str(tmp_path / "out")], monkeypatch, capsys)
+    assert_clean_failure(code, err, tmp_path, "is not sorted", "osmium sort")
+
+
 def test_extract_without_streets(tmp_path, monkeypatch, capsys):
     # Ways, but only a building: netconvert finds no nodes to build a net from.
     body = (

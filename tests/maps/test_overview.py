@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -84,20 +86,24 @@ def test_a_bad_bbox_is_one_line(tmp_path, capsys, bbox, needle):
     assert not picture.exists()
 
 
-# The map command in a fresh process, reporting its own peak resident memory (Linux: KB).
+# The map command in a fresh process, reporting its own peak resident memory: VmHWM, not
+# ru_maxrss, which a child inherits from its parent (here pytest) across fork and exec.
 PEAK_OF_MAP = """
-import resource, sys
+import re, sys
+from pathlib import Path
 from rcr_sumo.cli import main
 code = main(sys.argv[1:])
-print("peak_mb", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+status = Path("/proc/self/status").read_text()
+print("peak_mb", int(re.search(r"VmHWM:\\s+(\\d+) kB", status).group(1)) / 1024)
 sys.exit(code)
 """
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="needs Linux's /proc")
 def test_an_overview_keeps_within_the_memory_budget(tmp_path):
     """The grid at 5 cm is 41 million cells (about 250 MB of raster): over a 350 MB budget
-    once Python, the net and drawing are counted, so it is drawn at 10 cm, within it.
+    once Python, the net and drawing are counted, so it is drawn coarser, within it.
 
     Drawn at 5 cm regardless (a budget of 100 GB) it peaked at 404 MB, and before this
     command had a budget (matplotlib given every cell) at 2.9 GB.
@@ -113,7 +119,9 @@ def test_an_overview_keeps_within_the_memory_budget(tmp_path):
         check=False,
     )
     assert run.returncode == 0, run.stderr
-    assert "drawing an overview at 0.1 m cells" in run.stdout
-    assert "cells of 0.1 m" in run.stdout
+    # 0.1 m (or 0.2 m where Python itself takes more): a step of the ladder, not 0.05 m
+    chosen = re.search(r"drawing an overview at ([0-9.]+) m cells", run.stdout)
+    assert chosen and float(chosen.group(1)) in (0.1, 0.2), run.stdout
+    assert f"cells of {chosen.group(1)} m" in run.stdout
     peak_mb = float(run.stdout.split("peak_mb")[-1])
     assert peak_mb < budget_mb, run.stdout
