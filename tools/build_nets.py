@@ -32,7 +32,10 @@ CARLA_CREDIT = (
 # Net name -> arguments of `rcr-sumo convert` (run from the repository root).
 RECIPES: dict[str, list[str]] = {
     "grid": ["--grid", "-o", "nets/grid", "--force"],
-    "village": ["../shared/data/osm/hoyerswerda.osm.pbf", "-o", "nets/village", "--force"],
+    # Built before conversions clipped to the extract's bounds (issue 21): whole ways.
+    "village": [
+        "../shared/data/osm/hoyerswerda.osm.pbf", "-o", "nets/village", "--force", "--whole-ways",
+    ],
     "downtown": [
         "../shared/data/osm/nyc-lower-east-side.osm.pbf", "-o", "nets/downtown", "--force",
     ],

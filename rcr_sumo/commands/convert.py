@@ -32,6 +32,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="crop: WEST,SOUTH,EAST,NORTH in degrees for OSM; XMIN,YMIN,XMAX,YMAX in the "
         "net's metres for OpenDRIVE",
     )
+    parser.add_argument(
+        "--whole-ways",
+        action="store_true",
+        help="OSM: keep ways whole past the extract's own bounds instead of clipping them "
+        "there (how nets were converted before; the shipped village is built so)",
+    )
     parser.add_argument("--force", action="store_true", help="replace an existing output folder")
     parser.add_argument("--license-file", help="licence text to copy into OUTPUT/source/")
     parser.add_argument("--credit", help="credit line for OUTPUT/source/ATTRIBUTION")
@@ -48,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
     if args.grid:
         if args.bbox is not None:
             raise InputError("--bbox does not apply to --grid; choose --grid-junctions instead")
+        if args.whole_ways:
+            raise InputError("--whole-ways applies to OpenStreetMap input, not to --grid")
         spec = GridSpec(junctions=args.grid_junctions, block_length_m=args.grid_block_m)
         result = build_grid(args.output, spec, force=args.force)
     else:
@@ -55,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
             args.input,
             args.output,
             bbox=args.bbox,
+            clip_to_bounds=not args.whole_ways,
             force=args.force,
             license_file=args.license_file,
             credit=args.credit,

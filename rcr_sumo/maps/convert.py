@@ -379,6 +379,7 @@ def convert_town(
     target: str | Path,
     *,
     bbox: str | None = None,
+    clip_to_bounds: bool = True,
     force: bool = False,
     license_file: str | Path | None = None,
     credit: str | None = None,
@@ -387,6 +388,7 @@ def convert_town(
 
     ``bbox`` crops: ``WEST,SOUTH,EAST,NORTH`` in degrees for OSM; ``XMIN,YMIN,XMAX,YMAX`` in
     the converted net's x/y metres for OpenDRIVE (netconvert ``--keep-edges.in-boundary``).
+    Without it an OSM file is clipped to its own bounds, unless ``clip_to_bounds`` is False.
     """
     started = time.perf_counter()
     source, target = Path(source), Path(target)
@@ -400,7 +402,7 @@ def convert_town(
             stats, warnings = _convert_opendrive(source, staging, files, bbox)
             attribution = (credit + "\n") if credit else OPENDRIVE_ATTRIBUTION
         else:
-            stats, warnings = _convert_osm(source, kind, staging, files, bbox)
+            stats, warnings = _convert_osm(source, kind, staging, files, bbox, clip_to_bounds)
             attribution = OSM_ATTRIBUTION + (f"{credit}\n" if credit else "")
         _copy_source(source, staging, attribution, license_path)
     final = NetFiles.in_folder(target, name)
@@ -414,11 +416,16 @@ def _work_folder(staging: Path) -> Path:
 
 
 def _convert_osm(
-    source: Path, kind: str, staging: Path, files: NetFiles, bbox: str | None
+    source: Path,
+    kind: str,
+    staging: Path,
+    files: NetFiles,
+    bbox: str | None,
+    clip_to_bounds: bool,
 ) -> tuple[NetStats, list[str]]:
     # --bbox, else the extract's own bounds: ways run on past them (see convert_osm).
     user_box = LonLatBox.parse(bbox) if bbox is not None else None
-    box = user_box or header_box(source, kind)
+    box = user_box or (header_box(source, kind) if clip_to_bounds else None)
     work = _work_folder(staging)
     osm_xml = work / "town.osm"
     counts = write_osm_xml(source, kind, osm_xml, box)

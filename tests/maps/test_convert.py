@@ -234,8 +234,9 @@ def test_far_node_of_a_clipped_way_does_not_stretch_the_town(tmp_path):
     # the street reaches the east bound 0.012 deg (840 m) on; the far node is 20 km on
     assert 800 < result.stats.width_m < 900, result.stats
     assert result.stats.sidewalk_lanes > 0 and result.stats.building_polygons == 1
-    unclipped = write_osm(tmp_path / "unclipped.osm", f"{nodes}\n{street}")
-    assert convert_town(unclipped, tmp_path / "unclipped").stats.width_m > 19_000
+    # --whole-ways (how the shipped village was built) keeps the street to its far node
+    whole = convert_town(source, tmp_path / "whole", clip_to_bounds=False)
+    assert whole.stats.width_m > 19_000
 
 
 def test_streamed_net_counts_are_sumolibs():
