@@ -19,12 +19,14 @@ import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from xml.etree import ElementTree
 
 from rcr_sumo.errors import ConversionError, InputError
+from rcr_sumo.maps.convert_clip import LonLatBox
 from rcr_sumo.maps.convert_grid import GridSpec, generate_grid_net, grid_polygons, netgenerate_args
-from rcr_sumo.maps.convert_osm import LonLatBox, write_osm_xml
+from rcr_sumo.maps.convert_osm import header_box, write_osm_xml
 from rcr_sumo.maps.convert_polygons import read_label_polygons, write_polygons
 from rcr_sumo.maps.nets import NetFiles
 from rcr_sumo.sumo_tools import run_program, sumo_home
@@ -166,32 +168,76 @@ def staged_folder(target: Path, force: bool) -> Iterator[Path]:
 # --------------------------------------------------------------------------- net checks
 
 
-def _is_sidewalk(lane) -> bool:
-    return lane.getPermissions() == {"pedestrian"}
-
-
 def net_stats(net_path: Path, poly_path: Path | None = None) -> NetStats:
-    """Count a net's pedestrian infrastructure and its label polygons."""
-    import sumolib  # slow to import; only conversion and checks need it
+    """Count a net's pedestrian infrastructure and its label polygons.
 
-    try:
-        net = sumolib.net.readNet(str(net_path), withInternal=True)
-    except Exception as error:  # sumolib raises whatever its XML parser raises
-        raise ConversionError(f"cannot read the converted net {net_path}: {error}") from error
-    edges = net.getEdges(withInternal=True)
-    functions = [edge.getFunction() for edge in edges]
-    normal = [edge for edge, function in zip(edges, functions, strict=True) if function == ""]
+    The net is streamed, not read with sumolib: on a 9 x 8 km town sumolib's objects took
+    25 s and 230 MB per reading, for counts a single pass over the XML gives (the same
+    counts: lanes of normal edges whose sumolib permissions are ``{"pedestrian"}``).
+    """
+    counts = _count_net(net_path)
     polygons = read_label_polygons(poly_path) if poly_path and poly_path.exists() else []
-    (xmin, ymin, xmax, ymax) = net.getBoundary()
     return NetStats(
-        edges=len(normal),
-        sidewalk_lanes=sum(_is_sidewalk(lane) for edge in normal for lane in edge.getLanes()),
-        crossings=functions.count("crossing"),
-        walking_areas=functions.count("walkingarea"),
+        **counts,
         grass_polygons=sum(p.type == "grass" for p in polygons),
         building_polygons=sum(p.type == "building" for p in polygons),
-        width_m=float(xmax - xmin),
-        height_m=float(ymax - ymin),
+    )
+
+
+def _open_net(net_path: Path):
+    return gzip.open(net_path, "rb") if net_path.name.endswith(".gz") else open(net_path, "rb")
+
+
+def _count_net(net_path: Path) -> dict:
+    """Edges, sidewalk lanes, crossings, walking areas and size of a SUMO net, in one pass."""
+    from sumolib.net.lane import get_allowed  # sumolib's own reading of allow/disallow
+
+    functions: dict[str, int] = {}
+    sidewalks = 0
+    boundary = None
+    function = None
+    depth = 0
+    try:
+        with _open_net(net_path) as stream:
+            events = ElementTree.iterparse(stream, events=("start", "end"))
+            _, root = next(events)
+            for event, element in events:
+                if event == "end":
+                    depth -= 1
+                    if depth == 0:
+                        root.clear()  # done with this top-level element: keep memory flat
+                    continue
+                depth += 1
+                if element.tag == "edge":
+                    function = element.get("function", "")
+                    functions[function] = functions.get(function, 0) + 1
+                elif element.tag == "lane" and function == "":
+                    allowed = get_allowed(element.get("allow"), element.get("disallow"))
+                    sidewalks += allowed == {"pedestrian"}
+                elif element.tag == "location":
+                    boundary = element.get("convBoundary")
+    except (OSError, EOFError, ElementTree.ParseError, StopIteration) as error:
+        raise ConversionError(f"cannot read the converted net {net_path}: {error}") from error
+    if boundary is None:
+        raise ConversionError(f"cannot read the converted net {net_path}: it has no <location>")
+    xmin, ymin, xmax, ymax = (float(value) for value in boundary.split(","))
+    return {
+        "edges": functions.get("", 0),
+        "sidewalk_lanes": sidewalks,
+        "crossings": functions.get("crossing", 0),
+        "walking_areas": functions.get("walkingarea", 0),
+        "width_m": xmax - xmin,
+        "height_m": ymax - ymin,
+    }
+
+
+def with_polygons(stats: NetStats, poly_path: Path) -> NetStats:
+    """``stats`` with the polygon counts of ``poly_path`` (the net is not read again)."""
+    polygons = read_label_polygons(poly_path) if poly_path.exists() else []
+    return replace(
+        stats,
+        grass_polygons=sum(p.type == "grass" for p in polygons),
+        building_polygons=sum(p.type == "building" for p in polygons),
     )
 
 
@@ -252,7 +298,7 @@ def osm_netconvert_args(osm_name: str, net_name: str, box: LonLatBox | None = No
         "--output-file", net_name,
     ]  # fmt: skip
     if box is not None:
-        # The osmium crop keeps whole ways; this cuts the streets reaching far out of the box.
+        # The osmium step clips network ways at the box already; this keeps netconvert to it.
         args += ["--keep-edges.in-geo-boundary", box.as_option()]
     return args
 
@@ -333,6 +379,7 @@ def convert_town(
     target: str | Path,
     *,
     bbox: str | None = None,
+    clip_to_bounds: bool = True,
     force: bool = False,
     license_file: str | Path | None = None,
     credit: str | None = None,
@@ -341,6 +388,7 @@ def convert_town(
 
     ``bbox`` crops: ``WEST,SOUTH,EAST,NORTH`` in degrees for OSM; ``XMIN,YMIN,XMAX,YMAX`` in
     the converted net's x/y metres for OpenDRIVE (netconvert ``--keep-edges.in-boundary``).
+    Without it an OSM file is clipped to its own bounds, unless ``clip_to_bounds`` is False.
     """
     started = time.perf_counter()
     source, target = Path(source), Path(target)
@@ -354,7 +402,7 @@ def convert_town(
             stats, warnings = _convert_opendrive(source, staging, files, bbox)
             attribution = (credit + "\n") if credit else OPENDRIVE_ATTRIBUTION
         else:
-            stats, warnings = _convert_osm(source, kind, staging, files, bbox)
+            stats, warnings = _convert_osm(source, kind, staging, files, bbox, clip_to_bounds)
             attribution = OSM_ATTRIBUTION + (f"{credit}\n" if credit else "")
         _copy_source(source, staging, attribution, license_path)
     final = NetFiles.in_folder(target, name)
@@ -368,9 +416,16 @@ def _work_folder(staging: Path) -> Path:
 
 
 def _convert_osm(
-    source: Path, kind: str, staging: Path, files: NetFiles, bbox: str | None
+    source: Path,
+    kind: str,
+    staging: Path,
+    files: NetFiles,
+    bbox: str | None,
+    clip_to_bounds: bool,
 ) -> tuple[NetStats, list[str]]:
-    box = LonLatBox.parse(bbox) if bbox is not None else None
+    # --bbox, else the extract's own bounds: ways run on past them (see convert_osm).
+    user_box = LonLatBox.parse(bbox) if bbox is not None else None
+    box = user_box or (header_box(source, kind) if clip_to_bounds else None)
     work = _work_folder(staging)
     osm_xml = work / "town.osm"
     counts = write_osm_xml(source, kind, osm_xml, box)
@@ -383,7 +438,7 @@ def _convert_osm(
     try:
         _run_in(
             work,
-            osm_netconvert_args(osm_xml.name, net_rel, box),
+            osm_netconvert_args(osm_xml.name, net_rel, user_box),
             f"converting {source.name} with netconvert",
         )
     except ConversionError as error:
@@ -405,7 +460,7 @@ def _convert_osm(
     if polygons:
         write_polygons(files.poly_path, polygons)
     shutil.rmtree(work)
-    return net_stats(files.net_path, files.poly_path), warnings
+    return with_polygons(stats, files.poly_path), warnings
 
 
 def _convert_opendrive(

@@ -121,6 +121,15 @@ def test_empty_extract(tmp_path, monkeypatch, capsys):
     assert_clean_failure(code, err, tmp_path, "holds no ways")
 
 
+def test_unsorted_extract_with_bounds(tmp_path, monkeypatch, capsys):
+    # Clipping to the bounds needs each way's nodes before it (osmium sort fixes the file).
+    nodes, way = line_of_nodes(2, "residential").split("\n<way")
+    bounds = '<bounds minlat="50.99" minlon="13.99" maxlat="51.01" maxlon="14.02"/>'
+    source = write_osm(tmp_path / "unsorted.osm", f"{bounds}\n<way{way}\n{nodes}")
+    code, _, err = run_convert([str(source), "-o", str(tmp_path / "out")], monkeypatch, capsys)
+    assert_clean_failure(code, err, tmp_path, "is not sorted", "osmium sort")
+
+
 def test_extract_without_streets(tmp_path, monkeypatch, capsys):
     # Ways, but only a building: netconvert finds no nodes to build a net from.
     body = (
@@ -204,6 +213,55 @@ def test_small_street_converts(tmp_path):
     assert (tmp_path / "street" / "source" / "street.osm").read_bytes() == source.read_bytes()
     attribution = (tmp_path / "street" / "source" / "ATTRIBUTION").read_text()
     assert "OpenStreetMap contributors" in attribution
+
+
+def test_far_node_of_a_clipped_way_does_not_stretch_the_town(tmp_path):
+    """An extract keeps a street whole past its <bounds>: the net is clipped to the bounds."""
+    # A 1 km street inside the bounds whose way runs on to a node 20 km east (as in
+    # north-bayreuth.osm.gz), and a building straddling the east border, kept whole.
+    nodes, street = line_of_nodes(4, "residential").split("\n<way")
+    nodes += '<node id="90" lat="51.0" lon="14.2900"/>'
+    street = "<way" + street.replace('<tag k="highway"', '<nd ref="90"/><tag k="highway"')
+    corners = [(51.00002, 14.011), (51.00002, 14.0125), (51.00004, 14.0125), (51.00004, 14.011)]
+    nodes += "".join(
+        f'<node id="{80 + i}" lat="{lat}" lon="{lon}"/>' for i, (lat, lon) in enumerate(corners)
+    )
+    building = '<way id="200">' + "".join(f'<nd ref="{80 + i}"/>' for i in (0, 1, 2, 3, 0))
+    building += '<tag k="building" v="yes"/></way>'
+    bounds = '<bounds minlat="50.998" minlon="13.999" maxlat="51.002" maxlon="14.012"/>'
+    source = write_osm(tmp_path / "clipped.osm", f"{bounds}\n{nodes}\n{street}\n{building}")
+    result = convert_town(source, tmp_path / "clipped")
+    # the street reaches the east bound 0.012 deg (840 m) on; the far node is 20 km on
+    assert 800 < result.stats.width_m < 900, result.stats
+    assert result.stats.sidewalk_lanes > 0 and result.stats.building_polygons == 1
+    # --whole-ways (how the shipped village was built) keeps the street to its far node
+    whole = convert_town(source, tmp_path / "whole", clip_to_bounds=False)
+    assert whole.stats.width_m > 19_000
+
+
+def test_streamed_net_counts_are_sumolibs():
+    """net_stats streams the XML; it counts what a sumolib reading of the net counts."""
+    import sumolib
+
+    files = shipped_net_files("village")
+    stats = net_stats(files.net_path)
+    net = sumolib.net.readNet(str(files.net_path), withInternal=True)
+    edges = net.getEdges(withInternal=True)
+    functions = [edge.getFunction() for edge in edges]
+    normal = [edge for edge, function in zip(edges, functions, strict=True) if function == ""]
+    sidewalks = [
+        lane
+        for edge in normal
+        for lane in edge.getLanes()
+        if lane.getPermissions() == {"pedestrian"}
+    ]
+    xmin, ymin, xmax, ymax = net.getBoundary()
+    assert (stats.edges, stats.sidewalk_lanes) == (len(normal), len(sidewalks))
+    assert (stats.crossings, stats.walking_areas) == (
+        functions.count("crossing"),
+        functions.count("walkingarea"),
+    )
+    assert (stats.width_m, stats.height_m) == (xmax - xmin, ymax - ymin)
 
 
 def test_real_osm_extract(tmp_path, monkeypatch, capsys):
