@@ -43,6 +43,8 @@ def _first_difference(before: pd.DataFrame, after: pd.DataFrame) -> str | None:
         return f"{len(before)} steps vs {len(after)}"
     for column in before.columns.intersection(after.columns):
         left, right = before[column], after[column]
+        if left.isna().all() != right.isna().all():
+            continue  # a field the older log did not write (the loader fills it in empty)
         same = (left == right) | (left.isna() & right.isna())
         if not bool(same.all()):
             row = int((~same).to_numpy().nonzero()[0][0])
