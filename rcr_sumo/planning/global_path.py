@@ -46,10 +46,11 @@ class CostMapConfig:
     start_snap_m: float = 2.0  # a start just outside the corridor is moved onto it
     # A metre of ground the agent has not seen costs this many metres of seen ground: 1 is
     # the paper's optimism (unseen ground is as good as a sidewalk); more makes plans keep
-    # to what is known, and the trigger's d_robot count the unseen metres at this price
-    # (2 on downtown: time-outs 5 -> 1 of 15, but road metres 5.9 -> 23 an episode; README
-    # "Exploring an unknown town")
-    unseen_cost: float = 1.0
+    # to what is known, and the trigger's d_robot count the unseen metres at this price.
+    # 2 with [relaxation] relax_out_of_sight (no road relaxed for the unseen alone): on
+    # downtown's unknown map, 15 pairs, success 60 -> 93% and time-outs 6 -> 1, road metres
+    # 5.9 -> 7.5 an episode (README "Exploring an unknown town")
+    unseen_cost: float = 2.0
 
     def __post_init__(self) -> None:
         require_positive(self, "robot_radius_m")
