@@ -26,8 +26,8 @@ from rcr_sumo.maps.nets import NetFiles
 from rcr_sumo.maps.rasterise import (
     DEFAULT_MARGIN_M,
     MapElement,
-    _network_bounds,  # the whole map's extent, by the rasteriser's own rule
     cache_path,
+    network_bounds,  # the whole map's extent, by the rasteriser's own rule
     rasterise_elements,
     source_digest,
 )
@@ -88,7 +88,7 @@ def town_area(elements: list[MapElement], margin_m: float = DEFAULT_MARGIN_M) ->
     """The area the whole map covers (the net plus its margin; polygons do not stretch it)."""
     if not elements:
         raise MapError("nothing to rasterise: the net has no lanes, crossings or walking areas")
-    return XYBox(*_network_bounds(elements, margin_m))
+    return XYBox(*network_bounds(elements, margin_m))
 
 
 def part_of_town(town: XYBox, bbox: XYBox, text: str) -> XYBox:
