@@ -84,11 +84,16 @@ class Scenario:
 
     def endpoints(self, semantic: SemanticMap, episode: int = 0):
         """Start and goal of an episode: the fixed ones, or episode ``episode``'s sample."""
+        return self._fixed_or_sampled(sample_start_goal, semantic, episode)
+
+    def _fixed_or_sampled(self, sampler, where, episode: int):
+        """The fixed start and goal, or ``sampler``'s for ``episode`` on ``where`` (a map or
+        a town), seeded by the scenario's sampling seed and the episode number."""
         if self.sampling is None:
             return self.start_xy_m, self.goal_xy_m
         rng = np.random.default_rng([self.sampling.seed, episode])
-        return sample_start_goal(
-            semantic,
+        return sampler(
+            where,
             rng,
             self.sampling.min_distance_m,
             self.sampling.max_distance_m,
@@ -188,16 +193,7 @@ class Scenario:
                 )
 
     def _endpoints_in_town(self, town: TownMap, episode: int):
-        if self.sampling is None:
-            return self.start_xy_m, self.goal_xy_m
-        rng = np.random.default_rng([self.sampling.seed, episode])
-        return sample_start_goal_in_town(
-            town,
-            rng,
-            self.sampling.min_distance_m,
-            self.sampling.max_distance_m,
-            clearance_m=self.navigator.dwa.robot_radius_m,
-        )
+        return self._fixed_or_sampled(sample_start_goal_in_town, town, episode)
 
     def check_on_map(
         self, episodes: tuple[int, ...] = (0,), cache_dir: Path | None = None
