@@ -176,15 +176,9 @@ class RelaxationPolicy:
         return self._method.initial_task(self.original_task, self._classes)
 
     def priced_d_min_m(self, context: PlanContext) -> float:
-        """Eq. 2's ``d_min`` priced like ``d_robot``: the Manhattan distance to the goal with
-        the straight line's unseen share at the cost map's ``unseen_cost``."""
-        d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m, self.config.manhattan_angle_rad)
-        surcharge = self.cost_map.unseen_cost - 1.0
-        if surcharge == 0.0:
-            return d_min
-        smap = context.transition_system.region_map.semantic_map
-        share = unseen_share_of_line(smap, context.agent_xy_m, context.goal_xy_m)
-        return d_min * (1.0 + surcharge * share)
+        """Eq. 2's ``d_min`` priced like ``d_robot`` (:func:`d_min_at_unseen_price_m`)."""
+        angle_rad = self.config.manhattan_angle_rad
+        return d_min_at_unseen_price_m(context, self.cost_map.unseen_cost, angle_rad)
 
     def out_of_sight_only(self, context: PlanContext, d_robot_m: float) -> bool:
         """Whether Eq. 2 fires for the unseen ground alone (see ``relax_out_of_sight``)."""
@@ -335,31 +329,12 @@ class RelaxationPolicy:
         return np.flatnonzero(~np.isin(names, np.array(self.relaxed, dtype=object)))
 
     def _frontier(self, context: PlanContext, rows: np.ndarray) -> np.ndarray:
-        """The candidate rows on the frontier of what the agent can reach now.
-
-        Walking from the agent's region through regions the task allows (unconstrained,
-        relaxed, or not yet seen), the constrained regions met on the way are the ones the
-        agent could enter next; a crosswalk it cannot get to is no use relaxing.
-        """
-        ts = context.transition_system
-        region_map = ts.region_map
-        index = region_map.index_of_name.get(context.start_region)
-        if index is None or rows.size == 0:
+        """The candidate rows on the frontier of what the agent can reach now
+        (:func:`frontier_regions`)."""
+        region_map = context.transition_system.region_map
+        if rows.size == 0 or context.start_region not in region_map.index_of_name:
             return rows
-        regions = region_map.regions
-        relaxed = set(self.relaxed)
-        seen, stack, frontier = {index}, [index], set()
-        while stack:
-            neighbours, _ = ts.successor_indices(stack.pop())
-            for j in neighbours:
-                if j in seen:
-                    continue
-                seen.add(j)
-                region = regions[j]
-                if region.class_name in self._classes and region.name not in relaxed:
-                    frontier.add(region.name)
-                else:
-                    stack.append(j)
+        frontier = frontier_regions(context, self._classes, set(self.relaxed))
         names = self._candidate_table(region_map)[1]
         return rows[np.isin(names[rows], np.array(sorted(frontier), dtype=object))]
 
@@ -409,6 +384,44 @@ class RelaxationPolicy:
             for i in top
         ]
         return considered
+
+
+def d_min_at_unseen_price_m(
+    context: PlanContext, unseen_cost: float, axes_angle_rad: float
+) -> float:
+    """Eq. 2's ``d_min`` priced like ``d_robot``: the Manhattan distance to the goal with the
+    straight line's unseen share at ``unseen_cost`` (the plain distance at 1)."""
+    d_min = manhattan_m(context.agent_xy_m, context.goal_xy_m, axes_angle_rad)
+    if unseen_cost == 1.0:
+        return d_min
+    smap = context.transition_system.region_map.semantic_map
+    share = unseen_share_of_line(smap, context.agent_xy_m, context.goal_xy_m)
+    return d_min * (1.0 + (unseen_cost - 1.0) * share)
+
+
+def frontier_regions(context: PlanContext, classes, relaxed: set[str]) -> set[str]:
+    """The constrained regions (of ``classes``, not in ``relaxed``) the agent could enter next.
+
+    Walking from the agent's region through regions the task allows (unconstrained,
+    relaxed, or not yet seen), the constrained regions met on the way are the ones the
+    agent could enter next; a crosswalk it cannot get to is no use relaxing.
+    """
+    ts = context.transition_system
+    regions = ts.region_map.regions
+    index = ts.region_map.index_of_name[context.start_region]
+    seen, stack, frontier = {index}, [index], set()
+    while stack:
+        neighbours, _ = ts.successor_indices(stack.pop())
+        for j in neighbours:
+            if j in seen:
+                continue
+            seen.add(j)
+            region = regions[j]
+            if region.class_name in classes and region.name not in relaxed:
+                frontier.add(region.name)
+            else:
+                stack.append(j)
+    return frontier
 
 
 def planned_distance_m(context: PlanContext) -> float:
