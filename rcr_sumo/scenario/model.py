@@ -215,21 +215,13 @@ def sample_start_goal(
     attempts: int = 2000,
 ) -> tuple[tuple[float, float], tuple[float, float]]:
     """A start and a goal on sidewalk cells with ``clearance_m`` of sidewalk around them."""
-    sidewalk = semantic.labels == Label.SIDEWALK
-    radius_cells = max(int(math.ceil(clearance_m / semantic.resolution_m)), 0)
-    if radius_cells:
-        sidewalk = ndimage.binary_erosion(sidewalk, iterations=radius_cells)
-    rows, cols = np.nonzero(sidewalk)
-    if len(rows) < 2:
+    x, y = _placeable_cells(semantic, clearance_m)
+    if len(x) < 2:
         raise ScenarioError("the map has no sidewalk wide enough to place the agent on")
-    x, y = semantic.cell_centre(rows, cols)
     for _ in range(attempts):
-        start = int(rng.integers(len(x)))
-        distance = np.hypot(x - x[start], y - y[start])
-        choices = np.nonzero((distance >= min_distance_m) & (distance <= max_distance_m))[0]
-        if len(choices):
-            goal = int(choices[rng.integers(len(choices))])
-            return (float(x[start]), float(y[start])), (float(x[goal]), float(y[goal]))
+        pair = _pair_from(x, y, int(rng.integers(len(x))), min_distance_m, max_distance_m, rng)
+        if pair is not None:
+            return pair
     raise ScenarioError(
         f"no two sidewalk points {min_distance_m:g}-{max_distance_m:g} m apart were found"
     )
@@ -268,11 +260,9 @@ def sample_start_goal_in_town(
         start = int(np.argmin(np.hypot(x - px, y - py)))
         if math.hypot(x[start] - px, y[start] - py) > _SNAP_M:
             continue  # a sidewalk too narrow to stand on here: draw again
-        distance = np.hypot(x - x[start], y - y[start])
-        choices = np.nonzero((distance >= min_distance_m) & (distance <= max_distance_m))[0]
-        if len(choices):
-            goal = int(choices[rng.integers(len(choices))])
-            return (float(x[start]), float(y[start])), (float(x[goal]), float(y[goal]))
+        pair = _pair_from(x, y, start, min_distance_m, max_distance_m, rng)
+        if pair is not None:
+            return pair
     raise ScenarioError(
         f"no two sidewalk points {min_distance_m:g}-{max_distance_m:g} m apart were found"
     )
@@ -289,6 +279,17 @@ def _placeable_cells(semantic: SemanticMap, clearance_m: float):
         sidewalk = ndimage.binary_erosion(sidewalk, iterations=radius_cells)
     rows, cols = np.nonzero(sidewalk)
     return semantic.cell_centre(rows, cols)
+
+
+def _pair_from(x, y, start: int, min_distance_m: float, max_distance_m: float, rng):
+    """The start cell and a goal drawn among the cells ``min_distance_m``-``max_distance_m``
+    from it, or None if there is none."""
+    distance = np.hypot(x - x[start], y - y[start])
+    choices = np.nonzero((distance >= min_distance_m) & (distance <= max_distance_m))[0]
+    if not len(choices):
+        return None
+    goal = int(choices[rng.integers(len(choices))])
+    return (float(x[start]), float(y[start])), (float(x[goal]), float(y[goal]))
 
 
 def _point_in(element, rng: np.random.Generator) -> tuple[float, float]:
