@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import IO, TYPE_CHECKING
 
 from rcr_sumo.caches import add_cache_dir_option, cache_root
-from rcr_sumo.commands.output_paths import check_output_folder
+from rcr_sumo.commands.output_paths import check_output_file, check_output_folder
 from rcr_sumo.errors import InputError
 
 if TYPE_CHECKING:  # pandas is imported when the command runs, not when the CLI is built
@@ -58,6 +58,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the method the others are compared with, pair by pair (default: reactive); "
         "it must be one of the logs' methods",
     )
+    parser.add_argument(
+        "--figure6",
+        type=Path,
+        default=None,
+        metavar="PNG",
+        help="the paper's Fig. 6 from the logs of one start/goal pair (one per method): their "
+        "walks and relaxed regions over the map into PNG, and each method's decisions printed",
+    )
     add_cache_dir_option(parser)  # the plots draw over the maps' semantic rasters
 
 
@@ -67,13 +75,17 @@ def run(args: argparse.Namespace) -> int:
         check_output_folder(args.csv, "--csv")
     if args.plots is not None:
         check_output_folder(args.plots, "--plots")
-    cache_dir = cache_root(args.cache_dir) if args.plots is not None else None
+    if args.figure6 is not None:
+        check_output_file(args.figure6, "--figure6")
+    drawn = args.plots is not None or args.figure6 is not None
+    cache_dir = cache_root(args.cache_dir) if drawn else None
     analyze(
         args.logs,
         over=args.over,
         reference=args.reference,
         csv_dir=args.csv,
         plots_dir=args.plots,
+        figure6_path=args.figure6,
         cache_dir=cache_dir,
     )
     return 0
@@ -86,16 +98,18 @@ def analyze(
     reference: str | None = None,
     csv_dir: Path | None = None,
     plots_dir: Path | None = None,
+    figure6_path: Path | None = None,
     cache_dir: Path | None = None,
     out: IO[str] | None = None,
     err: IO[str] | None = None,
 ) -> LogSet:
     """Load, report problems on ``err``; print Table 1, the outcomes, the kerb waits and
-    the paired comparison with ``reference`` on ``out``; write CSVs and plots.
+    the paired comparison with ``reference`` on ``out``; write CSVs and plots; with
+    ``figure6_path``, the logs of one pair drawn there and their decisions printed.
 
     ``reference`` None compares with reactive where the logs have it. Raises RecordingError
     (an RcrError) when no log at all is readable, InputError for a ``reference`` method
-    the logs do not have.
+    the logs do not have and, with ``figure6_path``, for logs of more than one pair.
     """
     from rcr_sumo.analysis.compare import kerb_wait_table, outcome_table, paired_comparison
     from rcr_sumo.analysis.load import load_logs
@@ -103,11 +117,15 @@ def analyze(
 
     out = out if out is not None else sys.stdout
     err = err if err is not None else sys.stderr
-    wants_steps = plots_dir is not None or csv_dir is not None
+    wants_steps = plots_dir is not None or csv_dir is not None or figure6_path is not None
     logs = load_logs(paths, steps=wants_steps)
     for problem in logs.problems:
         print(f"warning: {' '.join(problem.split())}", file=err)  # one line each
     reference = _reference_method(logs, reference)
+    if figure6_path is not None:
+        from rcr_sumo.analysis.figure6 import one_pair
+
+        one_pair(logs)  # before any table: logs of several pairs are one line, no output
     table = table1(logs.episodes, over=over)
     complete = int(logs.episodes["complete"].sum())
     print(
@@ -144,8 +162,28 @@ def analyze(
             logs.episodes, logs.steps, plots_dir, over=over, cache_dir=cache_dir
         ):
             print(f"wrote {path}", file=out)
+    if figure6_path is not None:
+        _print_figure6(logs, figure6_path, cache_dir, out)
     out.flush()
     return logs
+
+
+def _print_figure6(logs: LogSet, path: Path, cache_dir: Path | None, out: IO[str]) -> None:
+    from rcr_sumo.analysis.figure6 import (
+        decision_table,
+        figure6,
+        format_plain,
+        method_table,
+        one_pair,
+    )
+
+    episodes = one_pair(logs)
+    print("\nFig. 6: each method on this start/goal pair:", file=out)
+    out.write(format_plain(method_table(episodes, logs.relaxations)))
+    print("\nFig. 6: the relaxation decisions (scores of the region chosen; the candidates "
+          "it was chosen from; d_robot -: no plan):", file=out)  # fmt: skip
+    out.write(format_plain(decision_table(episodes, logs.relaxations, logs.candidates)))
+    print(f"wrote {figure6(logs, path, cache_dir=cache_dir)}", file=out)
 
 
 def _reference_method(logs: LogSet, reference: str | None) -> str:

@@ -1,0 +1,258 @@
+"""The paper's Fig. 6: the methods side by side on one start/goal pair.
+
+The paper shows one route per method over the map: zero relaxation fails, full relaxation
+and distance-only scoring cross on the road, commonsense-only scoring finds nothing worth
+relaxing, and the reactive method relaxes crosswalks and a lawn. Here, from the logs of one
+pair (one log per method): one picture, two panels as the paper's (a) the relaxation
+methods and (b) the scoring ablations, each method's walk and the regions it relaxed
+drawn over the semantic map; and two tables, one row per method (how it ended, metres per
+class, what it relaxed) and one row per relaxation decision (the chosen region, its
+scores, the candidates it was chosen from, the trigger's distances).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rcr_sumo.analysis.load import LogSet
+from rcr_sumo.analysis.plots import METHOD_COLOURS, _pyplot, _save, map_for
+from rcr_sumo.analysis.tables import METHOD_ORDER, method_rank
+from rcr_sumo.errors import InputError, RecordingError
+from rcr_sumo.maps.render import draw_scale_bar, draw_semantic_map
+from rcr_sumo.recording import schemas as S
+from rcr_sumo.recording.reader import read_episode_log
+
+# The paper's two panels; reactive is in both, as the reference each is compared with.
+PANELS = (
+    ("(a) relaxation methods", ("zero", "full", "random", "reactive")),
+    ("(b) scoring methods", ("distance-only", "commonsense-only", "reactive")),
+)
+COLOUR = {method: METHOD_COLOURS[i] for i, method in enumerate(METHOD_ORDER)}
+PAIR_DIGITS = 1  # start and goal equal to 0.1 m: the same pair (logs keep them rounded)
+MARGIN_M = 25.0
+
+
+# --- which logs -----------------------------------------------------------------------------
+def one_pair(logs: LogSet) -> pd.DataFrame:
+    """The complete episodes, which must be one map's one start/goal pair with one log per
+    method; else an InputError naming what the logs hold instead."""
+    done = logs.complete_episodes
+    if not len(done):
+        raise InputError("--figure6: no complete episode log to draw")
+    columns = ["map", "start_x_m", "start_y_m", "goal_x_m", "goal_y_m"]
+    pairs = done[columns].round(PAIR_DIGITS).drop_duplicates()
+    if len(pairs) > 1:
+        shown = "; ".join(
+            f"{row.map} ({row.start_x_m:.1f}, {row.start_y_m:.1f}) -> "
+            f"({row.goal_x_m:.1f}, {row.goal_y_m:.1f})"
+            for row in pairs.head(3).itertuples()
+        )
+        more = " ..." if len(pairs) > 3 else ""
+        raise InputError(
+            f"--figure6: the logs hold {len(pairs)} start/goal pairs ({shown}{more}); "
+            "give the logs of one pair"
+        )
+    repeated = sorted(m for m, n in Counter(done["method"].astype(str)).items() if n > 1)
+    if repeated:
+        raise InputError(
+            f"--figure6: more than one log of {', '.join(repeated)} on this pair; "
+            "give one log per method"
+        )
+    return done.sort_values("method", key=lambda s: s.map(lambda m: method_rank(str(m))))
+
+
+# --- the tables -----------------------------------------------------------------------------
+def _relaxed_in_order(decisions: pd.DataFrame) -> str:
+    labels = [str(label) for label in decisions.sort_values("t_s")["label"]]
+    return ", ".join(labels) if labels else "nothing"
+
+
+def method_table(episodes: pd.DataFrame, relaxations: pd.DataFrame) -> pd.DataFrame:
+    """One row per method: how its episode ended, its walk, what it relaxed in order."""
+    rows = []
+    for episode in episodes.itertuples():
+        decisions = relaxations[relaxations["episode_id"] == episode.episode_id]
+        rows.append(
+            {
+                "method": episode.method,
+                "outcome": str(episode.outcome),
+                "time s": float(episode.time_s),
+                "walked m": float(episode.path_length_m),
+                "road m": float(episode.road_m),
+                "crosswalk m": float(episode.crosswalk_m),
+                "grass m": float(episode.grass_m),
+                "relaxations": len(decisions),
+                "relaxed (in order)": _relaxed_in_order(decisions),
+            }
+        )
+    return pd.DataFrame.from_records(rows)
+
+
+def _candidate_labels(candidates: pd.DataFrame) -> str:
+    counts = Counter(str(label) for label in candidates["label"])
+    return ", ".join(f"{n} {label}" for label, n in sorted(counts.items())) or "-"
+
+
+def decision_table(
+    episodes: pd.DataFrame, relaxations: pd.DataFrame, candidates: pd.DataFrame
+) -> pd.DataFrame:
+    """One row per relaxation decision of these episodes, methods in the paper's order:
+    the region chosen, its scores (NaN where the method has none), the candidates by
+    label, and the trigger's d_robot (NaN: no plan, as the log has it) and d_min."""
+    rows = []
+    for episode in episodes.itertuples():
+        decisions = relaxations[relaxations["episode_id"] == episode.episode_id]
+        offered = candidates[candidates["episode_id"] == episode.episode_id]
+        for decision in decisions.sort_values("t_s").itertuples():
+            rows.append(
+                {
+                    "method": episode.method,
+                    "t s": float(decision.t_s),
+                    "relaxed": str(decision.region),
+                    "label": str(decision.label),
+                    "S_d": decision.s_d,
+                    "S_c": decision.s_c,
+                    "S_s": decision.s_s,
+                    "candidates": _candidate_labels(offered[offered["t_s"] == decision.t_s]),
+                    "d_robot m": decision.d_robot_m,
+                    "d_min m": decision.d_min_m,
+                }
+            )
+    columns = ["method", "t s", "relaxed", "label", "S_d", "S_c", "S_s", "candidates",
+               "d_robot m", "d_min m"]  # fmt: skip
+    return pd.DataFrame.from_records(rows, columns=columns)
+
+
+def format_plain(table: pd.DataFrame) -> str:
+    """A table of this module as GitHub markdown: numbers to 1 decimal (scores to 3),
+    NaN as ``-`` (a d_robot of no plan, as logs keep it)."""
+
+    def cell(column: str, value) -> str:
+        if isinstance(value, str):
+            return value
+        if isinstance(value, (int, np.integer)):
+            return str(int(value))
+        if value is None or math.isnan(value):
+            return "-"
+        return f"{value:.3f}" if column.startswith("S_") else f"{value:.1f}"
+
+    header = "| " + " | ".join(table.columns) + " |"
+    numeric = [pd.api.types.is_numeric_dtype(table[c]) for c in table.columns]
+    rule = "|" + "|".join("---:" if n else "---" for n in numeric) + "|"
+    body = ["| " + " | ".join(cell(c, v) for c, v in row.items()) + " |" for _, row in
+            table.iterrows()]  # fmt: skip
+    return "\n".join([header, rule, *body]) + "\n"
+
+
+# --- the picture ----------------------------------------------------------------------------
+def relaxed_rectangles(log_file: str | Path) -> list[tuple[str, str, np.ndarray]]:
+    """The regions relaxed by the end of an episode, from its last ``/scene/relaxed``
+    message: (region, label, rows of x_centre, y_centre, width, height) per region."""
+    try:
+        log = read_episode_log(log_file, extra_topics=[S.RELAXED.topic])
+    except RecordingError:
+        return []  # the tables already said what is wrong with this log
+    scenes = [m for m in log.other if m.topic == S.RELAXED.topic]
+    if not scenes:
+        return []
+    regions = []
+    for entity in scenes[-1].data.get("entities", []):
+        meta = {item["key"]: item["value"] for item in entity.get("metadata", [])}
+        boxes = [
+            (c["pose"]["position"]["x"], c["pose"]["position"]["y"], c["size"]["x"],
+             c["size"]["y"])
+            for c in entity.get("cubes", [])
+        ]  # fmt: skip
+        name = str(entity.get("id", "")).removeprefix("relaxed/")
+        regions.append((name, meta.get("label", ""), np.asarray(boxes, dtype=float)))
+    return regions
+
+
+def _draw_method(ax, method: str, path: pd.DataFrame, file: str, success: bool) -> np.ndarray:
+    """One method's relaxed regions (filled in its colour) and walk; the points drawn."""
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    colour = COLOUR.get(method, METHOD_COLOURS[-1])
+    boxes = [box for _, _, rows in relaxed_rectangles(file) for box in rows]
+    if boxes:
+        patches = [Rectangle((x - w / 2, y - h / 2), w, h) for x, y, w, h in boxes]
+        ax.add_collection(
+            PatchCollection(patches, facecolor=colour, edgecolor="none", alpha=0.45, zorder=3)
+        )
+    xy = path[["x_m", "y_m"]].to_numpy(dtype=float)
+    if len(xy):
+        ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=1.8, zorder=4)
+        ax.plot(*xy[-1], "*" if success else "X", color=colour, mec="black", ms=11, zorder=6)
+    return np.vstack([xy, np.asarray(boxes)[:, :2]]) if boxes else xy
+
+
+def draw_figure6(logs: LogSet, cache_dir: Path | None = None):
+    """The figure of one pair's logs (see :func:`one_pair`): two panels over the map, one
+    legend entry per method drawn. The caller closes it (:func:`figure6` saves it)."""
+    episodes = one_pair(logs)
+    first = episodes.iloc[0]
+    semantic = map_for(str(first["map"]), cache_dir)
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(15, 7.5))
+    try:
+        ends = np.array([[first.start_x_m, first.start_y_m], [first.goal_x_m, first.goal_y_m]])
+        points = [ends]
+        for ax, (title, methods) in zip(axes, PANELS, strict=True):
+            if semantic is not None:
+                draw_semantic_map(ax, semantic, legend=False, scale_bar=False)
+            for method in methods:
+                row = episodes[episodes["method"] == method]
+                if not len(row):
+                    continue
+                row = row.iloc[0]
+                path = logs.steps[logs.steps["episode_id"] == row["episode_id"]]
+                success = bool(row["success"]) if pd.notna(row["success"]) else False
+                points.append(_draw_method(ax, method, path, row["file"], success))
+                ax.plot([], [], color=COLOUR[method], lw=3, label=_legend_text(row))
+            ax.plot(*ends[0], "o", color="white", mec="black", ms=10, zorder=7, label="start")
+            ax.plot(*ends[1], "P", color="gold", mec="black", ms=12, zorder=7, label="goal")
+            ax.set_title(title)
+            ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+        _frame_axes(axes, np.vstack(points), semantic)
+        fig.suptitle(
+            f"{first['map']}: the methods on one start/goal pair (walks; the regions each "
+            "relaxed filled in its colour; star: goal reached, X: failed)",
+            fontsize=10,
+        )
+        fig.tight_layout()
+    except BaseException:
+        plt.close(fig)  # a figure half drawn is no figure
+        raise
+    return fig
+
+
+def figure6(logs: LogSet, output: str | Path, cache_dir: Path | None = None) -> Path:
+    """:func:`draw_figure6` saved as a PNG at ``output``."""
+    fig = draw_figure6(logs, cache_dir)
+    try:
+        return _save(fig, Path(output))
+    finally:
+        _pyplot().close(fig)
+
+
+def _legend_text(row: pd.Series) -> str:
+    return f"{row['method']}: {row['outcome']}, {int(row['relaxations'])} relaxed"
+
+
+def _frame_axes(axes, points: np.ndarray, semantic) -> None:
+    low = points.min(axis=0) - MARGIN_M
+    high = points.max(axis=0) + MARGIN_M
+    for ax in axes:
+        ax.set_xlim(low[0], high[0])
+        ax.set_ylim(low[1], high[1])
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        if semantic is not None:
+            draw_scale_bar(ax, semantic.resolution_m)
