@@ -18,7 +18,7 @@ NETS_DIR = REPO_ROOT / "nets"
 TEST_DATA_DIR = REPO_ROOT / "tests" / "data"  # its README gives each file's source and license
 
 # The maps rcr-sumo ships (nets/README.md): every one must pass the map tests.
-SHIPPED_NETS = ("grid", "village", "downtown", "town10hd")
+SHIPPED_NETS = ("grid", "village", "downtown", "town10hd", "heidelberg")
 
 
 def shipped_net_files(name: str) -> NetFiles:

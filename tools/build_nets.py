@@ -1,6 +1,6 @@
 """Rebuild the nets rcr-sumo ships in nets/, each with its one documented convert command.
 
-    python tools/build_nets.py                 # all four
+    python tools/build_nets.py                 # all five
     python tools/build_nets.py grid village    # some
     python tools/build_nets.py --time          # also print a BENCHMARKS.md table
     python tools/build_nets.py --print         # only print the commands
@@ -43,6 +43,10 @@ RECIPES: dict[str, list[str]] = {
         "../shared/data/carla/Town10HD.xodr", "-o", "nets/town10hd", "--force",
         "--license-file", "../shared/data/carla/LICENSE-CARLA-MAPS.txt",
         "--credit", CARLA_CREDIT,
+    ],
+    # The held-out town (README, "A held-out town"), clipped to its extract's bounds.
+    "heidelberg": [
+        "../shared/data/osm/heidelberg-altstadt.osm.pbf", "-o", "nets/heidelberg", "--force",
     ],
 }  # fmt: skip
 
