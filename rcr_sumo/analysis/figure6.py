@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -108,7 +109,10 @@ def decision_table(
     for episode in episodes.itertuples():
         decisions = relaxations[relaxations["episode_id"] == episode.episode_id]
         offered = candidates[candidates["episode_id"] == episode.episode_id]
-        for decision in decisions.sort_values("t_s").itertuples():
+        # Candidates follow their decisions in log order, n_candidates each: two decisions
+        # in one step (the same t_s) keep their own candidates apart.
+        ends = np.cumsum(decisions["n_candidates"].to_numpy(dtype=int))
+        for decision, end in zip(decisions.itertuples(), ends, strict=True):
             rows.append(
                 {
                     "method": episode.method,
@@ -118,7 +122,9 @@ def decision_table(
                     "S_d": decision.s_d,
                     "S_c": decision.s_c,
                     "S_s": decision.s_s,
-                    "candidates": _candidate_labels(offered[offered["t_s"] == decision.t_s]),
+                    "candidates": _candidate_labels(
+                        offered.iloc[end - decision.n_candidates : end]
+                    ),
                     "d_robot m": decision.d_robot_m,
                     "d_min m": decision.d_min_m,
                 }
@@ -173,23 +179,51 @@ def relaxed_rectangles(log_file: str | Path) -> list[tuple[str, str, np.ndarray]
     return regions
 
 
-def _draw_method(ax, method: str, path: pd.DataFrame, file: str, success: bool) -> np.ndarray:
-    """One method's relaxed regions (filled in its colour) and walk; the points drawn."""
+class _Walk(NamedTuple):
+    """What one method's panel entry shows: its row, its walk, its relaxed cells."""
+
+    row: pd.Series
+    xy_m: np.ndarray  # the walk's x, y per step
+    boxes: np.ndarray  # relaxed cell runs: x_centre, y_centre, width, height
+
+
+def _walks(logs: LogSet, episodes: pd.DataFrame) -> dict[str, _Walk]:
+    walks = {}
+    for _, row in episodes.iterrows():
+        steps = logs.steps[logs.steps["episode_id"] == row["episode_id"]]
+        boxes = [box for _, _, rows in relaxed_rectangles(row["file"]) for box in rows]
+        walks[str(row["method"])] = _Walk(
+            row, steps[["x_m", "y_m"]].to_numpy(dtype=float), np.asarray(boxes).reshape(-1, 4)
+        )
+    return walks
+
+
+def _draw_walk(ax, method: str, walk: _Walk) -> None:
+    """One method's relaxed regions (filled and outlined in its colour) and its walk."""
     from matplotlib.collections import PatchCollection
     from matplotlib.patches import Rectangle
 
     colour = COLOUR.get(method, METHOD_COLOURS[-1])
-    boxes = [box for _, _, rows in relaxed_rectangles(file) for box in rows]
-    if boxes:
-        patches = [Rectangle((x - w / 2, y - h / 2), w, h) for x, y, w, h in boxes]
+    if len(walk.boxes):
+        patches = [Rectangle((x - w / 2, y - h / 2), w, h) for x, y, w, h in walk.boxes]
         ax.add_collection(
-            PatchCollection(patches, facecolor=colour, edgecolor="none", alpha=0.45, zorder=3)
+            PatchCollection(
+                patches, facecolor=colour, edgecolor=colour, lw=0.6, alpha=0.55, zorder=3
+            )
         )
-    xy = path[["x_m", "y_m"]].to_numpy(dtype=float)
-    if len(xy):
-        ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=1.8, zorder=4)
-        ax.plot(*xy[-1], "*" if success else "X", color=colour, mec="black", ms=11, zorder=6)
-    return np.vstack([xy, np.asarray(boxes)[:, :2]]) if boxes else xy
+    success = bool(walk.row["success"]) if pd.notna(walk.row["success"]) else False
+    if len(walk.xy_m):
+        ax.plot(walk.xy_m[:, 0], walk.xy_m[:, 1], color=colour, lw=1.8, zorder=4)
+        end = "*" if success else "X"
+        ax.plot(*walk.xy_m[-1], end, color=colour, mec="black", ms=11, zorder=6)
+    ax.plot([], [], color=colour, lw=3, label=_legend_text(walk.row))
+
+
+def _extent(ends: np.ndarray, walks: dict[str, _Walk]) -> tuple[np.ndarray, np.ndarray]:
+    """The box around the endpoints, every walk and every relaxed cell, plus a margin."""
+    points = np.vstack([ends, *(w.xy_m for w in walks.values()),
+                        *(w.boxes[:, :2] for w in walks.values())])  # fmt: skip
+    return points.min(axis=0) - MARGIN_M, points.max(axis=0) + MARGIN_M
 
 
 def draw_figure6(logs: LogSet, cache_dir: Path | None = None):
@@ -198,28 +232,31 @@ def draw_figure6(logs: LogSet, cache_dir: Path | None = None):
     episodes = one_pair(logs)
     first = episodes.iloc[0]
     semantic = map_for(str(first["map"]), cache_dir)
+    walks = _walks(logs, episodes)
+    ends = np.array([[first.start_x_m, first.start_y_m], [first.goal_x_m, first.goal_y_m]])
+    low, high = _extent(ends, walks)
+    # Panels as tall as wide as the walks' box is, 7 inches high, within 4-11 wide.
+    width_in = float(np.clip(7.0 * (high[0] - low[0]) / (high[1] - low[1]), 4.0, 11.0))
     plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(15, 7.5))
+    fig, axes = plt.subplots(1, 2, figsize=(2 * width_in + 1.0, 9.0))
     try:
-        ends = np.array([[first.start_x_m, first.start_y_m], [first.goal_x_m, first.goal_y_m]])
-        points = [ends]
         for ax, (title, methods) in zip(axes, PANELS, strict=True):
             if semantic is not None:
                 draw_semantic_map(ax, semantic, legend=False, scale_bar=False)
             for method in methods:
-                row = episodes[episodes["method"] == method]
-                if not len(row):
-                    continue
-                row = row.iloc[0]
-                path = logs.steps[logs.steps["episode_id"] == row["episode_id"]]
-                success = bool(row["success"]) if pd.notna(row["success"]) else False
-                points.append(_draw_method(ax, method, path, row["file"], success))
-                ax.plot([], [], color=COLOUR[method], lw=3, label=_legend_text(row))
+                if method in walks:
+                    _draw_walk(ax, method, walks[method])
             ax.plot(*ends[0], "o", color="white", mec="black", ms=10, zorder=7, label="start")
             ax.plot(*ends[1], "P", color="gold", mec="black", ms=12, zorder=7, label="goal")
             ax.set_title(title)
-            ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
-        _frame_axes(axes, np.vstack(points), semantic)
+            ax.set_xlim(low[0], high[0])
+            ax.set_ylim(low[1], high[1])
+            ax.set_aspect("equal")
+            ax.set_xlabel("x [m]")
+            ax.set_ylabel("y [m]")
+            if semantic is not None:
+                draw_scale_bar(ax, semantic.resolution_m)
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=8)
         fig.suptitle(
             f"{first['map']}: the methods on one start/goal pair (walks; the regions each "
             "relaxed filled in its colour; star: goal reached, X: failed)",
@@ -243,16 +280,3 @@ def figure6(logs: LogSet, output: str | Path, cache_dir: Path | None = None) -> 
 
 def _legend_text(row: pd.Series) -> str:
     return f"{row['method']}: {row['outcome']}, {int(row['relaxations'])} relaxed"
-
-
-def _frame_axes(axes, points: np.ndarray, semantic) -> None:
-    low = points.min(axis=0) - MARGIN_M
-    high = points.max(axis=0) + MARGIN_M
-    for ax in axes:
-        ax.set_xlim(low[0], high[0])
-        ax.set_ylim(low[1], high[1])
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        if semantic is not None:
-            draw_scale_bar(ax, semantic.resolution_m)

@@ -44,9 +44,11 @@ def _write(folder, method: str, episode_id: str, start=START) -> None:
     info |= {"start_xy_m": start, "goal_xy_m": GOAL}
     with EpisodeRecorder(folder / episode_id, logmaker.SCENARIO, info) as rec:
         logmaker.write_steps(rec, 10)
+        done = []
         for k, region in enumerate(relaxed):
-            t_s = 0.5 + k
-            others = [name for name in CENTRES if name != region[0]]
+            t_s = 0.5 if method == "reactive" else 0.5 + k  # reactive: two in one step
+            others = [name for name in CENTRES if name != region[0] and name not in done]
+            done.append(region[0])
             rec.relaxation(t_s, _decision(method, region, others))
             rec.relaxed_regions(
                 t_s,
@@ -86,7 +88,8 @@ def test_figure6_prints_each_methods_decisions_and_writes_the_picture(tmp_path, 
         "| reactive | 0.5 | crosswalk_1 | crosswalk | 0.800 | 0.590 | 3.700 | "
         "1 crosswalk, 1 grass, 1 road | - | 30.0 |" in out  # no plan: no d_robot
     )
-    assert "| reactive | 1.5 | grass_2 | grass | 0.900 | 0.440 | 3.940 |" in out
+    # the second decision of the same step: its own candidates (crosswalk_1 is relaxed)
+    assert "| reactive | 0.5 | grass_2 | grass | 0.900 | 0.440 | 3.940 | 1 grass, 1 road |" in out
     assert "| distance-only | 0.5 | road_3 | road | 0.950 | 0.200 | 0.950 |" in out
     assert "| random | 0.5 | grass_2 | grass | - | - | - |" in out  # no scores: drawn by lot
 
