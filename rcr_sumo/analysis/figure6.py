@@ -36,6 +36,7 @@ PANELS = (
 COLOUR = {method: METHOD_COLOURS[i] for i, method in enumerate(METHOD_ORDER)}
 PAIR_DIGITS = 1  # start and goal equal to 0.1 m: the same pair (logs keep them rounded)
 MARGIN_M = 25.0
+MAX_DECISIONS_SHOWN = 8  # per method; the rest is one row (the log has them all)
 
 
 # --- which logs -----------------------------------------------------------------------------
@@ -100,11 +101,15 @@ def _candidate_labels(candidates: pd.DataFrame) -> str:
 
 
 def decision_table(
-    episodes: pd.DataFrame, relaxations: pd.DataFrame, candidates: pd.DataFrame
+    episodes: pd.DataFrame,
+    relaxations: pd.DataFrame,
+    candidates: pd.DataFrame,
+    max_per_method: int = MAX_DECISIONS_SHOWN,
 ) -> pd.DataFrame:
     """One row per relaxation decision of these episodes, methods in the paper's order:
     the region chosen, its scores (NaN where the method has none), the candidates by
-    label, and the trigger's d_robot (NaN: no plan, as the log has it) and d_min."""
+    label, and the trigger's d_robot (NaN: no plan, as the log has it) and d_min. After
+    ``max_per_method`` decisions of a method, one row counts the rest by label."""
     rows = []
     for episode in episodes.itertuples():
         decisions = relaxations[relaxations["episode_id"] == episode.episode_id]
@@ -129,9 +134,29 @@ def decision_table(
                     "d_min m": decision.d_min_m,
                 }
             )
+        rows = _folded(rows, episode.method, max_per_method)
     columns = ["method", "t s", "relaxed", "label", "S_d", "S_c", "S_s", "candidates",
                "d_robot m", "d_min m"]  # fmt: skip
     return pd.DataFrame.from_records(rows, columns=columns)
+
+
+def _folded(rows: list[dict], method: str, keep: int) -> list[dict]:
+    """``rows`` with the decisions of ``method`` after its first ``keep`` folded into one
+    row: how many more, by label (random relaxes dozens of regions)."""
+    own = [i for i, row in enumerate(rows) if row["method"] == method]
+    if len(own) <= keep:
+        return rows
+    rest = [rows[i] for i in own[keep:]]
+    labels = Counter(row["label"] for row in rest)
+    summary = {key: math.nan for key in rows[own[0]]}
+    summary |= {
+        "method": method,
+        "t s": rest[0]["t s"],
+        "relaxed": f"... {len(rest)} more, until {rest[-1]['t s']:.1f} s",
+        "label": ", ".join(f"{n} {label}" for label, n in sorted(labels.items())),
+        "candidates": "",
+    }
+    return [rows[i] for i in range(len(rows)) if i not in set(own[keep:])] + [summary]
 
 
 def format_plain(table: pd.DataFrame) -> str:

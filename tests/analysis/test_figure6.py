@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import pytest
 
-from rcr_sumo.analysis.figure6 import draw_figure6, relaxed_rectangles
+from rcr_sumo.analysis.figure6 import (
+    decision_table,
+    draw_figure6,
+    one_pair,
+    relaxed_rectangles,
+)
 from rcr_sumo.analysis.load import load_logs
 from rcr_sumo.cli import EXIT_USER_ERROR, main
 from rcr_sumo.recording.mcap_log import EpisodeRecorder
@@ -156,3 +161,12 @@ def test_a_folder_for_the_picture_is_refused_before_reading(tmp_path, capsys):
     assert main(["analyze", str(tmp_path / "nothing"), "--figure6", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err == f"rcr-sumo analyze: error: --figure6 {tmp_path}: is a folder, not a file name\n"
+
+
+def test_a_long_list_of_decisions_is_folded_into_one_row_per_method(tmp_path):
+    logs = load_logs(_pair_logs(tmp_path / "logs"))
+    table = decision_table(one_pair(logs), logs.relaxations, logs.candidates, max_per_method=1)
+    reactive = table[table["method"] == "reactive"]
+    assert list(reactive["relaxed"]) == ["crosswalk_1", "... 1 more, until 0.5 s"]
+    assert list(reactive["label"]) == ["crosswalk", "1 grass"]
+    assert list(table["method"]) == ["random", "reactive", "reactive", "distance-only"]
