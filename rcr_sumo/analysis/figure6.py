@@ -238,10 +238,21 @@ def _draw_walk(ax, method: str, walk: _Walk) -> None:
         )
     success = bool(walk.row["success"]) if pd.notna(walk.row["success"]) else False
     if len(walk.xy_m):
-        ax.plot(walk.xy_m[:, 0], walk.xy_m[:, 1], color=colour, lw=1.8, zorder=4)
+        # reactive, the reference, wide and beneath: a method that walks the same way shows
+        # as a thin line inside it; a white edge keeps each walk visible over relaxed cells
+        wide = method == "reactive"
+        edge = _white_edge(6.5 if wide else 2.4)
+        ax.plot(walk.xy_m[:, 0], walk.xy_m[:, 1], color=colour, lw=5.0 if wide else 1.4,
+                zorder=4 if wide else 5, path_effects=[edge])  # fmt: skip
         end = "*" if success else "X"
         ax.plot(*walk.xy_m[-1], end, color=colour, mec="black", ms=11, zorder=6)
     ax.plot([], [], color=colour, lw=3, label=_legend_text(walk.row))
+
+
+def _white_edge(width: float):
+    from matplotlib import patheffects
+
+    return patheffects.withStroke(linewidth=width, foreground="white")
 
 
 def _extent(ends: np.ndarray, walks: dict[str, _Walk]) -> tuple[np.ndarray, np.ndarray]:
