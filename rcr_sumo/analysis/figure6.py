@@ -70,7 +70,11 @@ def one_pair(logs: LogSet) -> pd.DataFrame:
 
 # --- the tables -----------------------------------------------------------------------------
 def _relaxed_in_order(decisions: pd.DataFrame) -> str:
-    labels = [str(label) for label in decisions.sort_values("t_s")["label"]]
+    """The labels relaxed, in order; more than a few, counted by label."""
+    labels = [str(label) for label in decisions["label"]]  # log order
+    if len(labels) > MAX_DECISIONS_SHOWN:
+        counts = Counter(labels)
+        return ", ".join(f"{n} {label}" for label, n in sorted(counts.items()))
     return ", ".join(labels) if labels else "nothing"
 
 
