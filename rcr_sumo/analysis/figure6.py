@@ -275,10 +275,11 @@ def draw_figure6(logs: LogSet, cache_dir: Path | None = None):
     walks = _walks(logs, episodes)
     ends = np.array([[first.start_x_m, first.start_y_m], [first.goal_x_m, first.goal_y_m]])
     low, high = _extent(ends, walks)
-    # Panels as tall as wide as the walks' box is, 7 inches high, within 4-11 wide.
-    width_in = float(np.clip(7.0 * (high[0] - low[0]) / (high[1] - low[1]), 4.0, 11.0))
+    # Panels shaped as the walks' box, 7 inches high (4-11 wide); room below for legends.
+    aspect = (high[1] - low[1]) / (high[0] - low[0])
+    width_in = float(np.clip(7.0 / aspect, 4.0, 11.0))
     plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(2 * width_in + 1.0, 9.0))
+    fig, axes = plt.subplots(1, 2, figsize=(2 * width_in + 1.0, min(width_in * aspect, 9.0) + 3.0))
     try:
         for ax, (title, methods) in zip(axes, PANELS, strict=True):
             if semantic is not None:
