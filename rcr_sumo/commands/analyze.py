@@ -180,8 +180,9 @@ def _print_figure6(logs: LogSet, path: Path, cache_dir: Path | None, out: IO[str
     episodes = one_pair(logs)
     print("\nFig. 6: each method on this start/goal pair:", file=out)
     out.write(format_plain(method_table(episodes, logs.relaxations)))
-    print("\nFig. 6: the relaxation decisions (scores of the region chosen; the candidates "
-          "it was chosen from; d_robot -: no plan):", file=out)  # fmt: skip
+    print("\nFig. 6: the relaxation decisions (the scores of the region chosen, - beyond the "
+          "candidates logged; the best candidates the log keeps, by the method's ranking; "
+          "d_robot -: no plan):", file=out)  # fmt: skip
     out.write(format_plain(decision_table(episodes, logs.relaxations, logs.candidates)))
     print(f"wrote {figure6(logs, path, cache_dir=cache_dir)}", file=out)
 
