@@ -7,7 +7,7 @@ pair (one log per method): one picture, two panels as the paper's (a) the relaxa
 methods and (b) the scoring ablations, each method's walk and the regions it relaxed
 drawn over the semantic map; and two tables, one row per method (how it ended, metres per
 class, what it relaxed) and one row per relaxation decision (the chosen region, its
-scores, the candidates it was chosen from, the trigger's distances).
+scores, the best candidates the log keeps, the trigger's distances).
 """
 
 from __future__ import annotations
