@@ -52,6 +52,10 @@ class SumoConfig:
     # while the agent is on a road lane, vehicles on the other lanes of its edge within this
     # range that have not passed it change no lanes (sim/sumo/lane_hold.py); 0: off
     lane_change_hold_m: float = 50.0
+    # a vehicle SUMO inserts within this gap of the agent's disc is taken out again and put
+    # back once the agent is this far from its spot (SUMO's insertion sees only persons on
+    # the insertion lane; sim/sumo/departure_hold.py); 0: off
+    departure_hold_m: float = 1.0
     # SUMO sees the person this much wider on each side than its disc (see sim/sumo/person.py)
     agent_lateral_margin_m: float = 0.3
     # SUMO's own outputs into the episode's folder, as EPISODE.fcd.xml, ...: any of "fcd"
@@ -64,7 +68,9 @@ class SumoConfig:
         require_positive(
             self, "step_length_s", "agent_radius_m", "subscription_range_m", "placement_tolerance_m"
         )
-        require_non_negative(self, "signal_lookahead_m", "agent_lateral_margin_m", "warmup_s")
+        require_non_negative(
+            self, "signal_lookahead_m", "agent_lateral_margin_m", "warmup_s", "departure_hold_m"
+        )
         within = f"within 0 and subscription_range_m ({self.subscription_range_m})"
         hold_m = self.lane_change_hold_m
         require(self, "lane_change_hold_m", 0 <= hold_m <= self.subscription_range_m, within)

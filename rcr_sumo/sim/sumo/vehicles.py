@@ -71,6 +71,13 @@ class Vehicles:
             self._around_at_s = now_s
         return self._around
 
+    def forget(self, vehicle_ids: set[str]) -> None:
+        """Leave out of this step's vehicles those just taken out of SUMO (the departure
+        hold): the subscription's results still list them until the next step."""
+        if vehicle_ids:
+            self.around()
+            self._around = [v for v in self._around if v.obstacle_id not in vehicle_ids]
+
     def every(self) -> list[MovingObstacle]:
         """Every vehicle in the simulation, read one by one (slow: for checks only).
 

@@ -30,6 +30,7 @@ from rcr_sumo.sim.interface import (
 )
 from rcr_sumo.sim.safety import SafetyConfig, SafetyReport, check_safety
 from rcr_sumo.sim.sumo.config import SumoConfig, sumo_command
+from rcr_sumo.sim.sumo.departure_hold import DepartureHold
 from rcr_sumo.sim.sumo.footprints import within
 from rcr_sumo.sim.sumo.gui import GuiError, GuiSettings
 from rcr_sumo.sim.sumo.gui_overlay import GuiOverlay
@@ -96,6 +97,9 @@ class SumoWorld(UnicycleAgent):
         self.placement: PlacementRecord = self._person.record  # how well SUMO kept it
         self._lane_hold = LaneChangeHold(
             config.lane_change_hold_m, config.agent_radius_m, self._vehicles
+        )
+        self.departures = DepartureHold(
+            config.departure_hold_m, config.agent_radius_m, self._vehicles
         )
         self._sumo_step_wall_s = 0.0  # inside SUMO's own step, summed over step()
 
@@ -180,9 +184,11 @@ class SumoWorld(UnicycleAgent):
         self._require_open()
         pose = self._commanded_pose(self.config.step_length_s)
         self._place(pose)
+        self.departures.release(pose)
         stepping = time.perf_counter()
         self._simulation.step()
         self._sumo_step_wall_s += time.perf_counter() - stepping
+        self.departures.check_departed(pose)
         self._moved_to(pose)
         self._person.check_placement(pose)
 
