@@ -10,7 +10,7 @@ from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.sumo.traffic import TrafficFiles
 from tests.sim.sumo.helpers import DT_S, commands_through, sumo_world
 
-pytestmark = pytest.mark.sumo
+pytestmark = [pytest.mark.sumo, pytest.mark.slow]
 
 # Down the middle of the road lane B0B1_1 (x = 101.6) towards its start at y = 7.2, on over
 # the junction B0 and east onto the sidewalk; a car waits to depart at the lane's start

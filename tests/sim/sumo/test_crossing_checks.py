@@ -1,0 +1,78 @@
+"""Issue 15's scripted crossings in SUMO: the navigator on the grid with one car, the car's
+behaviour read from SUMO's speeds. The agent walks north on the west sidewalk of the road
+B1-B0 and crosses it on :B1_c2 (x 96.8 -> 103.2 at y = 94.8), on its green (B1's east-west
+phase, from SUMO's 45 s; the agent appears at 45 s), to the east sidewalk.
+
+The other checks of the issue live beside the bridge: a car following the agent in its
+lane onto the crosswalk (test_person.py, near a crossing's end), a car inserted just behind
+the agent (test_departures.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import pytest
+
+from rcr_sumo.sim.interface import Pose
+from rcr_sumo.sim.sumo.config import SumoConfig
+from tests.sim.sumo.crossing_runs import CONFIG, NoRoutesWorld, grid_ground, navigate, one_vehicle
+
+pytestmark = [pytest.mark.sumo, pytest.mark.slow]
+
+START, GOAL = Pose(95.75, 82.75, math.pi / 2), (104.25, 82.75)
+ON_GREEN = SumoConfig(warmup_s=44.0)
+# the guard without the routes SUMO knows (straight lines) and without the watch on the
+# crossing, which would otherwise rescue it
+STRAIGHT_LINES = replace(CONFIG, crossing=replace(CONFIG.crossing, watch_on_crossing=False))
+# a car turning through B1 onto B1B0 never drives slower than this on its own (SUMO's
+# speeds with no agent in its way: 5.7 m/s turning right, 6.2 m/s turning left)
+OWN_TURN_SPEED_MPS = 5.0
+
+
+@pytest.fixture(scope="module")
+def ground():
+    return grid_ground()
+
+
+def _crossed_after_the_car(run, car_gone_y_m=90.0):
+    """The agent stepped onto the street once, after the car had left the crosswalk
+    southwards, and within 5 s of it (no waiting forever)."""
+    (entry,) = run.entries()
+    gone = next(i for i, car in enumerate(run.car) if car is not None and car[1] < car_gone_y_m)
+    assert gone <= entry
+    assert run.times_s[entry] - run.times_s[gone] < 5.0
+
+
+def test_a_car_turning_right_into_the_crosswalk(ground, cache_dir, tmp_path):
+    # from A1B1 (eastbound), right onto B1B0 over :B1_c2 as the agent reaches the kerb;
+    # its heading points along A1B1, past the crosswalk, until it turns
+    traffic = one_vehicle(tmp_path, "A1B1 B1B0", depart_s=46.0)
+    run = navigate(ground, traffic, START, GOAL, cache_dir, sumo=ON_GREEN)
+    assert run.status.name == "REACHED" and not run.collided
+    assert "vehicle approaching" in run.waiting
+    _crossed_after_the_car(run)
+    assert min(run.car_speeds()) > OWN_TURN_SPEED_MPS  # it never had to brake for the agent
+    # predicted along straight lines, the agent stepped out in front of it: it had to brake
+    run = navigate(ground, traffic, START, GOAL, cache_dir, sumo=ON_GREEN,
+                   world_type=NoRoutesWorld, config=STRAIGHT_LINES)
+    assert min(run.car_speeds()) < OWN_TURN_SPEED_MPS - 1.0
+
+
+def test_a_car_already_inside_the_junction(ground, cache_dir, tmp_path):
+    # from C1B1 (westbound), left through B1 onto B1B0: inside the junction, heading west,
+    # as the agent reaches the kerb; it leaves over :B1_c2
+    traffic = one_vehicle(tmp_path, "C1B1 B1B0", depart_s=44.0)
+    run = navigate(ground, traffic, START, GOAL, cache_dir, sumo=ON_GREEN)
+    assert run.status.name == "REACHED" and not run.collided
+    in_junction = [i for i, car in enumerate(run.car)
+                   if car is not None and 92.8 < car[0] < 107.2 and 92.8 < car[1] < 107.2]
+    assert any(run.waiting[i] == "vehicle approaching" for i in in_junction)
+    _crossed_after_the_car(run)
+    assert min(run.car_speeds()) > OWN_TURN_SPEED_MPS
+    # along straight lines it looked bound west, past the crosswalk: the agent stepped on
+    # and the car stopped dead inside the junction
+    run = navigate(ground, traffic, START, GOAL, cache_dir, sumo=ON_GREEN,
+                   world_type=NoRoutesWorld, config=STRAIGHT_LINES)
+    assert min(run.car_speeds()) < 0.5
