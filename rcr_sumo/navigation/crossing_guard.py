@@ -34,6 +34,10 @@ from rcr_sumo.planning.dwa import DwaConfig, RobotState
 from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, World
 from rcr_sumo.sim.perception import AgentMap
 
+# an agent that must wait backs off from the edge of the street only once it has (nearly)
+# stopped there (see CrossingConfig.back_off_m); faster, it brakes first
+BACKING_OFF_SPEED_MPS = 0.1
+
 
 class CrossingGuard:
     """One agent's guard; :attr:`decision` is its last word (cleared each step)."""
@@ -45,6 +49,7 @@ class CrossingGuard:
         self._agent_map = agent_map
         self.decision = CrossingDecision(False)
         self.escape: CrossingEscape | None = None  # on the crossing: its way out, if needed
+        self.backing_off = False  # waiting, back from the street's edge (see path_for)
         # the reading of the current path, with the path array it was made from
         self._samples: tuple[np.ndarray, PathSamples] | None = None
 
@@ -71,6 +76,7 @@ class CrossingGuard:
     def clear(self) -> None:
         self.decision = CrossingDecision(False)
         self.escape = None
+        self.backing_off = False
 
     def path_for(
         self,
@@ -107,12 +113,27 @@ class CrossingGuard:
         )
         if not decision.wait:
             return self._watched(samples, agent_s, state, stretch, vehicles, routes_for, path_xy)
+        if stretch.entry_m < cfg.back_off_m and state.speed_mps <= BACKING_OFF_SPEED_MPS:
+            self.backing_off = True
+            return self._back_off(samples, agent_s, xy_m, cfg.back_off_m - stretch.entry_m), False
         kerb_m = hold_distance_m(samples, agent_s, stretch, label_at, cfg)
         faster = min(state.speed_mps + dwa.max_accel_mps2 * dwa.dt_s, dwa.max_speed_mps)
         reach_m = faster * dwa.dt_s + stopping_distance_m(faster, dwa)
         if kerb_m <= reach_m + cfg.sample_step_m:
             return path_xy, True
         return samples.between(agent_s, agent_s + kerb_m), False
+
+    def _back_off(self, samples, agent_s, xy_m, distance_m) -> np.ndarray:
+        """A path from the agent straight back, against the path's direction where it
+        stands, ``distance_m`` (and one sample) long: the path behind the agent may be
+        gone with a replan."""
+        ahead = samples.point_at(agent_s + self.config.sample_step_m) - samples.point_at(agent_s)
+        norm = float(np.hypot(*ahead))
+        if norm == 0.0:
+            return np.asarray([xy_m], float)
+        step_m = self.config.sample_step_m
+        steps = np.arange(0.0, distance_m + 2 * step_m, step_m)
+        return np.asarray(xy_m, float) - steps[:, None] * (ahead / norm)
 
     def _watched(self, samples, agent_s, state, stretch, vehicles, routes_for, path_xy):
         """(path, brake?) on the way over: the path on, or (a vehicle that would reach the

@@ -41,7 +41,7 @@ def local_command(
     ``crossing.hurry_weight_speed``; stepping back from one, turning on the spot first."""
     if guard.hurrying:
         dwa = replace(dwa, weight_speed=crossing.hurry_weight_speed)
-    elif guard.stepping_back:
+    elif guard.stepping_back or guard.backing_off:
         turn = _turn_to_walk(state, path_xy, dwa)
         if turn is not None:
             return turn

@@ -87,6 +87,12 @@ class CrossingConfig:
     # agent beside the crosswalk, where cars crossing it passed within a car's half width.
     kerb_clearance_m: float = 1.5
     hold_search_m: float = 6.0  # (see kerb_clearance_m)
+    # An agent that had to stop closer than this to the stretch (it braked late: a vehicle
+    # came into view as it stepped on) backs off to this distance before it waits. Right at
+    # the edge the simulator may have it on the crossing or in the lane, and its vehicles
+    # wait for the agent while the agent waits for them (grid: a car stopped inside the
+    # junction for 110 s, tests/sim/sumo/test_crossing_checks.py). 0: it waits where it stops.
+    back_off_m: float = 0.8
     # Any vehicle moving faster than this within this distance of the line and closing in on
     # it makes the agent wait, wherever it heads (it may turn into the crossing).
     moving_vehicle_mps: float = 0.5
@@ -144,6 +150,7 @@ class CrossingConfig:
             "kerb_margin_m",
             "kerb_clearance_m",
             "hold_search_m",
+            "back_off_m",
             "route_margin_m",
             "contact_margin_m",
             "held_clearance_m",

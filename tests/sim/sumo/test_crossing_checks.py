@@ -36,13 +36,13 @@ def ground():
     return grid_ground()
 
 
-def _crossed_after_the_car(run, car_gone_y_m=90.0):
+def _crossed_after_the_car(run, within_s=5.0, car_gone_y_m=90.0):
     """The agent stepped onto the street once, after the car had left the crosswalk
-    southwards, and within 5 s of it (no waiting forever)."""
+    southwards, and within ``within_s`` of it (no waiting forever)."""
     (entry,) = run.entries()
     gone = next(i for i, car in enumerate(run.car) if car is not None and car[1] < car_gone_y_m)
     assert gone <= entry
-    assert run.times_s[entry] - run.times_s[gone] < 5.0
+    assert run.times_s[entry] - run.times_s[gone] < within_s
 
 
 def test_a_car_turning_right_into_the_crosswalk(ground, cache_dir, tmp_path):
@@ -76,3 +76,21 @@ def test_a_car_already_inside_the_junction(ground, cache_dir, tmp_path):
     run = navigate(ground, traffic, START, GOAL, cache_dir, sumo=ON_GREEN,
                    world_type=NoRoutesWorld, config=STRAIGHT_LINES)
     assert min(run.car_speeds()) < 0.5
+
+
+def test_stopped_at_the_edge_the_agent_backs_off_and_the_car_goes(ground, cache_dir, tmp_path):
+    # the left turner of the test above, 3 s later: it comes into the guard's range (50 m)
+    # as the agent steps onto the crosswalk; the agent stops at its very edge, where SUMO
+    # has it on the crossing, in the car's way
+    traffic = one_vehicle(tmp_path, "C1B1 B1B0", depart_s=47.0)
+    run = navigate(ground, traffic, START, GOAL, cache_dir, sumo=ON_GREEN, max_s=60.0)
+    assert run.status.name == "REACHED" and not run.collided
+    _crossed_after_the_car(run, within_s=8.0)  # it turns round twice
+    assert min(run.car_speeds()) > OWN_TURN_SPEED_MPS  # the agent was out of its way
+    # waiting where it stopped, the car waited inside the junction for the agent and the
+    # agent for the car, to the end
+    stay = replace(CONFIG, crossing=replace(CONFIG.crossing, back_off_m=0.0))
+    run = navigate(ground, traffic, START, GOAL, cache_dir, sumo=ON_GREEN, max_s=60.0,
+                   config=stay)
+    assert run.status.name == "RUNNING" and not run.entries()
+    assert run.car_speeds()[-300:] == [0.0] * 300  # standing for the last 30 s
