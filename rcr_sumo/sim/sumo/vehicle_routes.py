@@ -15,6 +15,9 @@ QUEUE_LOOKAHEAD_M = 60.0
 QUEUE_DEPTH = 8
 # vType jmStoplineGap's default: a vehicle at a red light stops this far before its stop line
 STOPLINE_GAP_M = 1.0
+# A vehicle braking for its red at its own deceleration needs no more room than it has; one
+# that would need more than this beyond it (it has not braked) may run the light.
+RED_RUNNING_SLACK_M = 1.0
 
 Holds = dict[str, tuple[float | None, float]]  # vehicle -> (stop at [m], for [s])
 
@@ -113,13 +116,21 @@ class VehicleRoutes:
 
     def _red_light_ahead(self, vid: str) -> tuple[float | None, float]:
         """(how far its front can go, seconds the light stays red) of the vehicle's next
-        light if that shows it red now, else (None, 0). SUMO stops a vehicle
-        ``STOPLINE_GAP_M`` short of the stop line."""
+        light if that shows it red now and it can still stop there at its deceleration, else
+        (None, 0). SUMO stops a vehicle ``STOPLINE_GAP_M`` short of the stop line."""
         upcoming = self._api.vehicle.getNextTLS(vid)
         if not upcoming:
             return None, 0.0
         tls_id, link_index, distance_m, state = upcoming[0]
         if state not in "ru":
             return None, 0.0
+        stop_at_m = max(0.0, float(distance_m) - STOPLINE_GAP_M)
+        vehicle = self._api.vehicle
+        speed_mps, decel_mps2 = vehicle.getSpeed(vid), vehicle.getDecel(vid)
+        braking_m = speed_mps**2 / (2 * decel_mps2) if decel_mps2 > 0 else float("inf")
+        if braking_m > stop_at_m + RED_RUNNING_SLACK_M:
+            # too fast to stop there in comfort: it did not brake for the red (a late
+            # yellow's dilemma, or a driver running the light), so it is not held by it
+            return None, 0.0
         red_s = self._lights.phase_now(tls_id).red_for_s(link_index)
-        return max(0.0, float(distance_m) - STOPLINE_GAP_M), red_s
+        return stop_at_m, red_s

@@ -3,6 +3,9 @@ behaviour read from SUMO's speeds. The agent walks north on the west sidewalk of
 B1-B0 and crosses it on :B1_c2 (x 96.8 -> 103.2 at y = 94.8), on its green (B1's east-west
 phase, from SUMO's 45 s; the agent appears at 45 s), to the east sidewalk.
 
+The late yellow crosses :B1_c0 (north of B1, y = 105.2) westwards on its green, which
+begins at SUMO's 45 s as B0B1's light turns red.
+
 The other checks of the issue live beside the bridge: a car following the agent in its
 lane onto the crosswalk (test_person.py, near a crossing's end), a car inserted just behind
 the agent (test_departures.py).
@@ -15,6 +18,7 @@ from dataclasses import replace
 
 import pytest
 
+import rcr_sumo.sim.sumo.vehicle_routes as vehicle_routes
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.sumo.config import SumoConfig
 from tests.sim.sumo.crossing_runs import CONFIG, NoRoutesWorld, grid_ground, navigate, one_vehicle
@@ -36,11 +40,11 @@ def ground():
     return grid_ground()
 
 
-def _crossed_after_the_car(run, within_s=5.0, car_gone_y_m=90.0):
+def _crossed_after_the_car(run, within_s=5.0, gone=lambda car: car[1] < 90.0):
     """The agent stepped onto the street once, after the car had left the crosswalk
-    southwards, and within ``within_s`` of it (no waiting forever)."""
+    (``gone``; by default southwards), and within ``within_s`` of it (no waiting forever)."""
     (entry,) = run.entries()
-    gone = next(i for i, car in enumerate(run.car) if car is not None and car[1] < car_gone_y_m)
+    gone = next(i for i, car in enumerate(run.car) if car is not None and gone(car))
     assert gone <= entry
     assert run.times_s[entry] - run.times_s[gone] < within_s
 
@@ -94,3 +98,23 @@ def test_stopped_at_the_edge_the_agent_backs_off_and_the_car_goes(ground, cache_
                    config=stay)
     assert run.status.name == "RUNNING" and not run.entries()
     assert run.car_speeds()[-300:] == [0.0] * 300  # standing for the last 30 s
+
+
+def test_a_car_running_a_late_yellow(ground, cache_dir, tmp_path, monkeypatch):
+    # northbound on B0B1 at 15 m/s through B1 and over :B1_c0, 1.5-2.5 s after its light
+    # turned red (a driver who keeps going after a late yellow: SUMO's jmDriveAfterRedTime);
+    # the agent waits on the east sidewalk of B1B2 for the green that begins as it turns red
+    traffic = one_vehicle(tmp_path, "B0B1 B1B2", depart_s=43.5, speed="max", red_running_s=3.0)
+    start, goal = Pose(104.25, 116.0, -math.pi / 2), (95.75, 116.0)
+    late = SumoConfig(warmup_s=33.0)
+    run = navigate(ground, traffic, start, goal, cache_dir, sumo=late)
+    assert run.status.name == "REACHED" and not run.collided
+    # it waited from the moment the car could no longer stop at its red in comfort
+    waits = [i for i, w in enumerate(run.waiting) if w == "vehicle approaching"]
+    assert waits and run.car[waits[0]][1] < 92.8 - 20.0  # 20 m before its stop line
+    _crossed_after_the_car(run, gone=lambda car: car[1] > 110.0)
+    assert min(run.car_speeds()) > 15.0  # it never braked
+    # trusting the red light, the agent stepped out in front of it and it had to brake
+    monkeypatch.setattr(vehicle_routes, "RED_RUNNING_SLACK_M", math.inf)
+    run = navigate(ground, traffic, start, goal, cache_dir, sumo=late)
+    assert min(run.car_speeds()) < 12.0
