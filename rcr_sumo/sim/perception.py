@@ -3,7 +3,11 @@
 The sensor reveals the true labels (and segments) of the cells within ``range_m`` of the
 agent; with ``line_of_sight`` buildings hide what lies behind them (rays are cast to the
 disc's edge cells and stop at the first building cell, which is itself seen). ``full`` mode
-reveals the whole map at once.
+reveals the whole map at once. A ``prior`` map known in advance (the paper's "combined map
+from the semantic and metric maps", read as a metric map any robot could carry) is revealed
+at the first observation: ``"buildings"`` the building footprints, ``"metric"`` every cell
+where there is no walkable ground (buildings and the rest), so that only the walkable
+ground's class (sidewalk, road, crosswalk, grass) is left to be sensed.
 
 The agent's map keeps a ``known`` mask beside the labels: an UNKNOWN label in a known cell
 means "seen, nothing walkable there", one in an unknown cell means "not seen yet" (planned
@@ -17,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rcr_sumo.errors import require_positive
-from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.errors import require_one_of, require_positive
+from rcr_sumo.maps.semantic_map import WALKABLE_CLASSES, Label, SemanticMap
 from rcr_sumo.sim.interface import Pose
 
 
@@ -27,9 +31,26 @@ class SensorConfig:
     range_m: float = 20.0  # ground this close to the agent is seen
     full: bool = False  # reveal the whole map at the first observation
     line_of_sight: bool = False  # buildings hide what is behind them
+    # known from the start: "none"; "buildings" (their footprints); "metric" (every cell
+    # without walkable ground): the class of the walkable ground is still sensed
+    prior: str = "none"
 
     def __post_init__(self) -> None:
         require_positive(self, "range_m")  # even when full: a scenario may turn full off
+        require_one_of(self, "prior", PRIORS)
+
+
+PRIORS = ("none", "buildings", "metric")
+
+
+def prior_mask(ground_map: SemanticMap, prior: str) -> np.ndarray:
+    """The cells a ``prior`` map tells before anything is sensed (see the module's doc)."""
+    labels = ground_map.labels
+    if prior == "buildings":
+        return labels == Label.BUILDING
+    if prior == "metric":
+        return ~np.isin(labels, [Label[name.upper()] for name in WALKABLE_CLASSES])
+    return np.zeros(labels.shape, bool)
 
 
 class AgentMap:
@@ -93,13 +114,21 @@ class SemanticLidar:
         self.ground_map = ground_map
         self.config = config
         self.agent_map = AgentMap(ground_map)
+        self._prior_due = config.prior != "none"  # revealed with the first observation
 
     def observe(self, pose: Pose) -> Observation:
+        whole = (slice(0, self.ground_map.shape[0]), slice(0, self.ground_map.shape[1]))
         if self.config.full:
-            window = (slice(0, self.ground_map.shape[0]), slice(0, self.ground_map.shape[1]))
-            mask = np.ones(self.ground_map.shape, bool)
-        else:
-            window, mask = self._visible_disc(pose)
+            everything = np.ones(self.ground_map.shape, bool)
+            return Observation(whole, self.agent_map.reveal(everything, whole))
+        if self._prior_due:
+            self._prior_due = False
+            # the first observation covers the whole map: what the prior tells and the disc
+            mask = prior_mask(self.ground_map, self.config.prior)
+            window, disc = self._visible_disc(pose)
+            mask[window] |= disc
+            return Observation(whole, self.agent_map.reveal(mask, whole))
+        window, mask = self._visible_disc(pose)
         return Observation(window, self.agent_map.reveal(mask, window))
 
     def _visible_disc(self, pose: Pose) -> tuple[tuple[slice, slice], np.ndarray]:

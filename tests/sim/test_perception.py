@@ -58,3 +58,36 @@ def test_line_of_sight_hides_cells_behind_buildings():
 def test_sensor_range_is_validated():
     with pytest.raises(ConfigError, match="SensorConfig.range_m = 0.0"):
         SensorConfig(range_m=0.0)
+
+
+@pytest.mark.parametrize("prior", ["buildings", "metric"])
+def test_a_prior_map_tells_where_there_is_no_walkable_ground_and_nothing_else(prior):
+    labels = np.full((40, 60), Label.SIDEWALK, np.uint8)
+    labels[:, 50:] = Label.BUILDING
+    labels[30:, :20] = Label.UNKNOWN  # nothing walkable there (a fenced yard, say)
+    labels[10:14, :] = Label.ROAD
+    labels[0:4, 0:10] = Label.GRASS
+    truth = SemanticMap(labels, 0.5, (0.0, 0.0))
+    lidar = SemanticLidar(truth, SensorConfig(range_m=3.0, prior=prior))
+    first = lidar.observe(Pose(15.0, 10.0, 0.0))
+    known = lidar.agent_map.known
+    xs, ys = truth.cell_centre(*np.indices(labels.shape))
+    disc = np.hypot(xs - 15.0, ys - 10.0) <= 3.0
+    told = labels == Label.BUILDING
+    if prior == "metric":
+        told |= labels == Label.UNKNOWN
+    assert np.array_equal(known, told | disc)  # the prior and the sensor's disc, nothing more
+    assert np.array_equal(first.newly_seen, told | disc)
+    seen = lidar.agent_map.semantic_map.labels
+    assert np.array_equal(seen[known], labels[known])
+    # the walkable ground's class is left to be sensed: roads and grass far away unknown
+    assert not known[(labels == Label.ROAD) & ~disc].any()
+    assert not known[labels == Label.GRASS].any()
+    # the prior comes once: a later observation reveals its disc only
+    later = lidar.observe(Pose(5.0, 5.0, 0.0))
+    assert later.newly_seen.sum() > 0 and not (later.newly_seen & told[later.window]).any()
+
+
+def test_an_unknown_prior_is_refused():
+    with pytest.raises(ConfigError, match="SensorConfig.prior = 'roads'.*one of none, buildings"):
+        SensorConfig(prior="roads")
