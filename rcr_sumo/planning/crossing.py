@@ -38,8 +38,10 @@ from rcr_sumo.planning.dwa import DwaConfig, closest_on_polyline, distance_to_po
 from rcr_sumo.planning.vehicle_prediction import (
     can_stop_before,
     distances_along,
+    earliest_close_many_s,
     earliest_close_s,
     first_within,
+    path_samples,
 )
 from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, VehicleRoute
 
@@ -315,9 +317,16 @@ def vehicle_conflict(
     routes: Mapping[str, VehicleRoute] | None = None,
     seen_from_m: float | None = None,
     crosswalk_m: float = math.inf,
+    line_start_s: float | None = None,
 ) -> MovingObstacle | None:
     """A vehicle that can come within ``clearance_m`` of the line within ``horizon_s``, or
     None: along its route where ``routes`` has one, else along a straight line.
+
+    ``line_start_s``: the agent walks the line from its start (at this time) to its end (at
+    ``horizon_s``) at an even pace; a routed vehicle is then in its way only where it can
+    reach a part of the line before the agent has passed that part (a car bound for the far
+    lanes that gets there after the agent is through them is no conflict). None: the whole
+    line must stay clear until ``horizon_s``.
 
     ``seen_from_m``: the simulator's vehicles yield to the agent on this line, which starts
     this far from it (None: they do not); a routed vehicle that could still stop comfortably
@@ -330,7 +339,7 @@ def vehicle_conflict(
     for vehicle in vehicles:
         route = routes.get(vehicle.obstacle_id)
         if route is not None and _route_conflicts(
-            line_xy_m, vehicle, route, horizon_s, config, seen_from_m, crosswalk_m
+            line_xy_m, vehicle, route, horizon_s, config, seen_from_m, crosswalk_m, line_start_s
         ):
             return vehicle
     unrouted = [o for o in vehicles if o.obstacle_id not in routes]
@@ -345,11 +354,13 @@ def _route_conflicts(
     config: CrossingConfig,
     seen_from_m: float | None,
     crosswalk_m: float,
+    line_start_s: float | None = None,
 ) -> bool:
     """Whether a vehicle driving its route may be in the agent's way before it has crossed:
     its body is on the line now, or its front can come close to the line within the
-    horizon, unless a red light holds it short of the line all that time or it would stop
-    for the agent in comfort."""
+    horizon (with ``line_start_s``: to a part of the line before the agent is past it),
+    unless a red light holds it short of the line all that time or it would stop for the
+    agent in comfort."""
     if not len(line_xy_m):
         return False
     s_m, distance_m = distances_along(line_xy_m, route, config.sample_step_m)
@@ -365,6 +376,10 @@ def _route_conflicts(
     near_m = first_within(s_m, distance_m, near_reach_m)
     if near_m is None or earliest_close_s(route, near_m) > horizon_s:
         return False
+    if line_start_s is not None and _comes_after_agent(
+        line_xy_m, route, distance_m < near_reach_m, near_reach_m, line_start_s, horizon_s, config
+    ):
+        return False
     contact_m = first_within(s_m, distance_m, route.width_m / 2 + config.contact_margin_m)
     if seen_from_m is None or contact_m is None:
         return True
@@ -372,6 +387,35 @@ def _route_conflicts(
     return not can_stop_before(
         route, contact_m, seen_after_s, config.yield_reaction_s, config.yield_margin_m
     )
+
+
+def _comes_after_agent(
+    line_xy_m: np.ndarray,
+    route: VehicleRoute,
+    near: np.ndarray,
+    reach_m: float,
+    line_start_s: float,
+    horizon_s: float,
+    config: CrossingConfig,
+) -> bool:
+    """Whether the vehicle's front reaches every part of the line it comes near (``near``:
+    its path samples within ``reach_m`` of the line) only after the agent, walking the line
+    evenly from ``line_start_s`` to ``horizon_s``, has passed the farthest point of the line
+    within ``reach_m`` of it."""
+    s_m, points = path_samples(route, config.sample_step_m)
+    near_s_m, near_points = s_m[near], points[near]
+    line = np.asarray(line_xy_m, float).reshape(-1, 2)
+    along_m = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(line, axis=0).T))])
+    gap_m = np.hypot(
+        near_points[:, None, 0] - line[None, :, 0], near_points[:, None, 1] - line[None, :, 1]
+    )
+    within = gap_m < reach_m
+    if not within.any(axis=1).all():  # a sample near a segment between two line points
+        within |= gap_m <= gap_m.min(axis=1, keepdims=True)
+    farthest_m = np.where(within, along_m[None, :], -np.inf).max(axis=1)
+    share = farthest_m / along_m[-1] if along_m[-1] > 0 else np.ones(len(farthest_m))
+    agent_past_s = line_start_s + (horizon_s - line_start_s) * share
+    return bool(np.all(earliest_close_many_s(route, near_s_m) > agent_past_s))
 
 
 def box_distance_m(vehicle: MovingObstacle, points_xy_m: np.ndarray) -> float:
@@ -516,6 +560,7 @@ def decide_crossing(
         routes,
         stretch.entry_m if config.vehicles_yield else None,
         stretch.crosswalk_m,
+        stretch.entry_m / config.walk_speed_mps + config.min_gap_s,
     )
     if vehicle is not None:
         return CrossingDecision(True, VEHICLE_APPROACHING, stretch, vehicle.obstacle_id)

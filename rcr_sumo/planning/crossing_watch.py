@@ -123,7 +123,10 @@ def watch_crossing(
     seen_from = 0.0 if config.vehicles_yield else None
 
     def threat(line: np.ndarray, horizon_s: float, crosswalk_m: float):
-        return vehicle_conflict(line, vehicles, horizon_s, config, routes, seen_from, crosswalk_m)
+        # the agent is at the line's start now and at its end at the horizon
+        return vehicle_conflict(
+            line, vehicles, horizon_s, config, routes, seen_from, crosswalk_m, 0.0
+        )
 
     first = threat(ahead_line, pace_s, stretch.crosswalk_m)
     if first is None:

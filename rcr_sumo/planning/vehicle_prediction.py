@@ -58,18 +58,23 @@ def distances_along(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(arc length, distance to the line) of the vehicle's path read every
     ``sample_step_m``, from its front bumper now on."""
-    path = np.asarray(route.path_xy_m, float).reshape(-1, 2)
-    if not len(path) or not len(line_xy_m):
+    s_m, samples = path_samples(route, sample_step_m)
+    if not len(s_m) or not len(line_xy_m):
         return np.zeros(0), np.zeros(0)
-    if len(path) == 1:
-        samples, s_m = path, np.zeros(1)
-    else:
-        vertex_s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
-        s_m = np.append(np.arange(0.0, vertex_s[-1], sample_step_m), vertex_s[-1])
-        samples = np.stack(
-            [np.interp(s_m, vertex_s, path[:, 0]), np.interp(s_m, vertex_s, path[:, 1])], 1
-        )
     return s_m, distance_to_polyline(samples, line_xy_m)
+
+
+def path_samples(route: VehicleRoute, sample_step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(arc length, point) of the vehicle's path every ``sample_step_m``, front bumper first."""
+    path = np.asarray(route.path_xy_m, float).reshape(-1, 2)
+    if len(path) <= 1:
+        return np.zeros(len(path)), path
+    vertex_s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    s_m = np.append(np.arange(0.0, vertex_s[-1], sample_step_m), vertex_s[-1])
+    samples = np.stack(
+        [np.interp(s_m, vertex_s, path[:, 0]), np.interp(s_m, vertex_s, path[:, 1])], 1
+    )
+    return s_m, samples
 
 
 def first_within(s_m: np.ndarray, distance_m: np.ndarray, reach_m: float) -> float | None:
@@ -94,6 +99,28 @@ def earliest_close_s(route: VehicleRoute, close_m: float) -> float:
     )
     if route.stop_at_m is not None and close_m > route.stop_at_m:
         arrival_s = max(arrival_s, route.red_for_s)
+    return arrival_s
+
+
+def earliest_close_many_s(route: VehicleRoute, close_m: np.ndarray) -> np.ndarray:
+    """:func:`earliest_close_s` of each arc length in ``close_m`` (numpy, same arithmetic)."""
+    close_m = np.asarray(close_m, float)
+    v0, accel = route.speed_mps, route.max_accel_mps2
+    top_mps = max(route.max_speed_mps, v0)
+    if accel <= 0 or top_mps <= v0:
+        arrival_s = close_m / v0 if v0 > 0 else np.full(close_m.shape, math.inf)
+    else:
+        to_top_s = (top_mps - v0) / accel
+        to_top_m = v0 * to_top_s + 0.5 * accel * to_top_s**2
+        rising_s = (np.sqrt(v0**2 + 2 * accel * np.minimum(close_m, to_top_m)) - v0) / accel
+        arrival_s = np.where(
+            close_m <= to_top_m, rising_s, to_top_s + (close_m - to_top_m) / top_mps
+        )
+    arrival_s = np.where(close_m <= 0, 0.0, arrival_s)
+    if route.stop_at_m is not None:
+        arrival_s = np.where(
+            close_m > route.stop_at_m, np.maximum(arrival_s, route.red_for_s), arrival_s
+        )
     return arrival_s
 
 

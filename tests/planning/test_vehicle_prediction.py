@@ -213,3 +213,31 @@ def test_route_circles_cover_the_body_now_and_turn_with_the_route():
         assert circle.future_xy_m[-1, 0] < 37.0
     # a straight-line prediction would have kept them on x = 38
     assert all(abs(c.x_m + c.vx_mps * 3.0 - 38.0) < 1e-9 for c in circles)
+
+
+def test_a_car_reaching_the_near_lanes_after_the_agent_has_passed_them_is_no_conflict():
+    # The agent walks LINE north (y 18 -> 24) from 3 m before it: at the line's start after
+    # 3 s plus the 2 s gap, at its end after 11 s. A car at 10 m/s in the near lane (y = 19)
+    # comes within reach (half its width + clearance + margin: 2.4 m) of the line's first
+    # 3.4 m, which the agent has passed 5 + 6 * 3.4 / 6 = 8.4 s from now.
+    start_s, horizon_s = 5.0, 11.0
+    reach_m = 0.9 + CONFIG.clearance_m + CONFIG.route_margin_m
+    near_x_m = 30.0 - math.sqrt(reach_m**2 - 1.0**2)  # its front first within reach here
+
+    def near_lane_car(arrives_s):
+        x0 = near_x_m - 10.0 * arrives_s
+        car = _car_box(x0 - 2.5, 19.0, 0.0, 10.0)
+        return car, {"car": _route([(x0, 19.0), (100.0, 19.0)], 10.0, max_speed_mps=10.0)}
+
+    late, late_routes = near_lane_car(9.0)
+    assert vehicle_conflict(LINE, [late], horizon_s, CONFIG, late_routes) is late  # whole line
+    walked = dict(seen_from_m=None, crosswalk_m=math.inf, line_start_s=start_s)
+    assert vehicle_conflict(LINE, [late], horizon_s, CONFIG, late_routes, **walked) is None
+    early, early_routes = near_lane_car(8.0)
+    assert vehicle_conflict(LINE, [early], horizon_s, CONFIG, early_routes, **walked) is early
+    # the far lane (y = 23) is the last the agent passes: a car there at 9 s is in its way
+    far_x_m = 30.0 + math.sqrt(reach_m**2 - 1.0**2)
+    x0 = far_x_m + 10.0 * 9.0
+    far = _car_box(x0 + 2.5, 23.0, math.pi, 10.0)
+    far_routes = {"car": _route([(x0, 23.0), (-40.0, 23.0)], 10.0, max_speed_mps=10.0)}
+    assert vehicle_conflict(LINE, [far], horizon_s, CONFIG, far_routes, **walked) is far
