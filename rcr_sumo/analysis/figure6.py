@@ -21,10 +21,10 @@ import numpy as np
 import pandas as pd
 
 from rcr_sumo.analysis.load import LogSet
-from rcr_sumo.analysis.plots import METHOD_COLOURS, _pyplot, _save, map_for
+from rcr_sumo.analysis.plots import METHOD_COLOURS, _pyplot, _save, frame_map_view, map_for
 from rcr_sumo.analysis.tables import METHOD_ORDER, method_rank
 from rcr_sumo.errors import InputError, RecordingError
-from rcr_sumo.maps.render import draw_scale_bar, draw_semantic_map
+from rcr_sumo.maps.render import draw_semantic_map
 from rcr_sumo.recording import schemas as S
 from rcr_sumo.recording.reader import read_episode_log
 
@@ -290,13 +290,7 @@ def draw_figure6(logs: LogSet, cache_dir: Path | None = None):
             ax.plot(*ends[0], "o", color="white", mec="black", ms=10, zorder=7, label="start")
             ax.plot(*ends[1], "P", color="gold", mec="black", ms=12, zorder=7, label="goal")
             ax.set_title(title)
-            ax.set_xlim(low[0], high[0])
-            ax.set_ylim(low[1], high[1])
-            ax.set_aspect("equal")
-            ax.set_xlabel("x [m]")
-            ax.set_ylabel("y [m]")
-            if semantic is not None:
-                draw_scale_bar(ax, semantic.resolution_m)
+            frame_map_view(ax, semantic, (low, high))
             ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=8)
         fig.suptitle(
             f"{first['map']}: the methods on one start/goal pair (walks; the regions each "

@@ -101,6 +101,20 @@ def map_for(map_name: str, cache_dir: Path | None = None) -> SemanticMap | None:
     return None
 
 
+def frame_map_view(ax, semantic: SemanticMap | None, view=None) -> None:
+    """A map's axes: the view ``(low, high)`` corners if given, metres, equal scale, and the
+    scale bar where there is a map."""
+    if view is not None:
+        low, high = view
+        ax.set_xlim(low[0], high[0])
+        ax.set_ylim(low[1], high[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if semantic is not None:
+        draw_scale_bar(ax, semantic.resolution_m)
+
+
 def trajectories(
     steps: pd.DataFrame,
     episodes: pd.DataFrame,
@@ -121,16 +135,11 @@ def trajectories(
         points = _draw_paths(ax, steps, on_map, colour)
         for method in methods:
             ax.plot([], [], color=colour[method], lw=2, label=method)
+        view = None
         if len(points):
-            low = points.min(axis=0) - TRAJECTORY_MARGIN_M
-            high = points.max(axis=0) + TRAJECTORY_MARGIN_M
-            ax.set_xlim(low[0], high[0])
-            ax.set_ylim(low[1], high[1])
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        if semantic is not None:
-            draw_scale_bar(ax, semantic.resolution_m)
+            margin_m = TRAJECTORY_MARGIN_M
+            view = (points.min(axis=0) - margin_m, points.max(axis=0) + margin_m)
+        frame_map_view(ax, semantic, view)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8)
         ax.set_title(f"{map_name}: {len(on_map)} episodes", fontsize=10)
         fig.tight_layout()
