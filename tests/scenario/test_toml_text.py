@@ -6,7 +6,7 @@ import math
 
 import pytest
 import tomllib
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rcr_sumo.scenario.toml_text import dumps, toml_value
@@ -38,6 +38,7 @@ tables = st.recursive(
 )
 
 
+@settings(deadline=None)  # correctness, not speed: under load an example may pass 200 ms
 @given(tables)
 def test_any_document_reads_back_equal(document):
     assert _comparable(tomllib.loads(dumps(document))) == _comparable(document)
