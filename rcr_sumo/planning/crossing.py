@@ -37,7 +37,6 @@ from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.planning.dwa import DwaConfig, closest_on_polyline, distance_to_polyline
 from rcr_sumo.planning.vehicle_prediction import (
     can_stop_before,
-    distances_along,
     earliest_close_many_s,
     earliest_close_s,
     first_within,
@@ -370,7 +369,8 @@ def _route_conflicts(
     agent in comfort."""
     if not len(line_xy_m):
         return False
-    s_m, distance_m = distances_along(line_xy_m, route, config.sample_step_m)
+    s_m, points = path_samples(route, config.sample_step_m)
+    distance_m = distance_to_polyline(points, line_xy_m) if len(s_m) else np.zeros(0)
     if route.stop_at_m is not None and route.red_for_s >= horizon_s:
         # held at its red light until the agent is across: only its body in the way counts
         if box_distance_m(vehicle, line_xy_m) < config.held_clearance_m:
@@ -383,8 +383,9 @@ def _route_conflicts(
     near_m = first_within(s_m, distance_m, near_reach_m)
     if near_m is None or earliest_close_s(route, near_m) > horizon_s:
         return False
+    near = distance_m < near_reach_m
     if line_start_s is not None and _comes_after_agent(
-        line_xy_m, route, distance_m < near_reach_m, near_reach_m, line_start_s, horizon_s, config
+        line_xy_m, s_m[near], points[near], route, near_reach_m, line_start_s, horizon_s
     ):
         return False
     contact_m = first_within(s_m, distance_m, route.width_m / 2 + config.contact_margin_m)
@@ -398,19 +399,17 @@ def _route_conflicts(
 
 def _comes_after_agent(
     line_xy_m: np.ndarray,
+    near_s_m: np.ndarray,
+    near_points: np.ndarray,
     route: VehicleRoute,
-    near: np.ndarray,
     reach_m: float,
     line_start_s: float,
     horizon_s: float,
-    config: CrossingConfig,
 ) -> bool:
-    """Whether the vehicle's front reaches every part of the line it comes near (``near``:
-    its path samples within ``reach_m`` of the line) only after the agent, walking the line
-    evenly from ``line_start_s`` to ``horizon_s``, has passed the farthest point of the line
-    within ``reach_m`` of it."""
-    s_m, points = path_samples(route, config.sample_step_m)
-    near_s_m, near_points = s_m[near], points[near]
+    """Whether the vehicle's front reaches every part of the line it comes near (its path
+    samples within ``reach_m`` of the line: arc lengths ``near_s_m``, points
+    ``near_points``) only after the agent, walking the line evenly from ``line_start_s`` to
+    ``horizon_s``, has passed the farthest point of the line within ``reach_m`` of it."""
     line = np.asarray(line_xy_m, float).reshape(-1, 2)
     along_m = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(line, axis=0).T))])
     gap_m = np.hypot(

@@ -22,6 +22,7 @@ from rcr_sumo.planning.vehicle_prediction import (
     body_points_along_route,
     can_stop_before,
     earliest_arrival_s,
+    earliest_close_many_s,
     earliest_close_s,
     fastest_state,
     first_close_m,
@@ -241,3 +242,23 @@ def test_a_car_reaching_the_near_lanes_after_the_agent_has_passed_them_is_no_con
     far = _car_box(x0 + 2.5, 23.0, math.pi, 10.0)
     far_routes = {"car": _route([(x0, 23.0), (-40.0, 23.0)], 10.0, max_speed_mps=10.0)}
     assert vehicle_conflict(LINE, [far], horizon_s, CONFIG, far_routes, **walked) is far
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    speed_mps=st.floats(0.0, 15.0),
+    top_mps=st.floats(1.0, 15.0),
+    accel_mps2=st.one_of(st.just(0.0), st.floats(0.1, 4.0)),  # none, or a vehicle's
+    stop_at_m=st.one_of(st.none(), st.floats(0.0, 40.0)),
+    red_for_s=st.floats(0.0, 30.0),
+)
+def test_the_arrivals_of_many_points_are_each_point_s_arrival(
+    speed_mps, top_mps, accel_mps2, stop_at_m, red_for_s
+):
+    route = _route(
+        [(0, 0), (500, 0)], speed_mps, max_speed_mps=top_mps, max_accel_mps2=accel_mps2,
+        stop_at_m=stop_at_m, red_for_s=red_for_s,
+    )
+    close_m = np.array([0.0, 0.3, 5.0, 17.5, 42.0, 120.0, 480.0])
+    one_by_one = [earliest_close_s(route, float(m)) for m in close_m]
+    assert earliest_close_many_s(route, close_m).tolist() == pytest.approx(one_by_one, rel=1e-12)
