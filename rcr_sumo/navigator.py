@@ -210,9 +210,7 @@ class Navigator:
         free = _free_labels(self._tracker.task)
         self._schedule = ReplanSchedule(config, agent_map, world.ground_map, free)
         standing = _standing_obstacles(config)
-        self._planner = Planner(
-            agent_map, self.goal_xy_m, config.regions, config.cost_map, standing, self._tracker
-        )
+        self._planner = Planner(agent_map, self.goal_xy_m, config, standing, self._tracker)
         self._odometer = Odometer()
         self._guard = CrossingGuard(world, agent_map, config.crossing, config.dwa)
         self._reason = ""  # why the plan failed or the task broke ("" while running)
@@ -295,6 +293,8 @@ class Navigator:
         command = self._command(pose) if self._running() else None
         if command is None:
             command = self._stop_command()
+        if self._planner.note_kerb_wait(self.world.time_s, self._guard.decision):
+            self._schedule.replan_soon()  # a crossing that held the agent long was priced
         self.world.apply_command(command.speed_mps, command.yaw_rate_radps)
         self.world.step()
         return StepReport(

@@ -1,14 +1,18 @@
 """Planning on what the agent knows: its regions -> transition system -> product search ->
-grid path, and the grid path replanned around obstacles that stand in its way."""
+grid path, the grid path replanned around obstacles that stand in its way, and the
+crossings the agent waited at for long priced (:mod:`rcr_sumo.navigation.kerb_waits`)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 from rcr_sumo.errors import PlanningError
+from rcr_sumo.navigation.kerb_waits import KerbWaits
 from rcr_sumo.navigation.region_updates import RegionUpdates
 from rcr_sumo.navigation.standing_obstacles import StandingObstacles
 from rcr_sumo.navigation.task_tracker import TaskTracker
+from rcr_sumo.planning.crossing import CrossingConfig, CrossingDecision
 from rcr_sumo.planning.global_path import CostMapConfig, GlobalPath, plan_global_path
 from rcr_sumo.planning.task_plan import TaskPlan, corridor_regions, plan_task
 from rcr_sumo.regions.growing import RegionConfig
@@ -26,6 +30,14 @@ class PlanAttempt:
     reason: str = ""
 
 
+class PlannerSettings(Protocol):
+    """What the planner reads (a ``NavigatorConfig`` has it)."""
+
+    regions: RegionConfig
+    cost_map: CostMapConfig
+    crossing: CrossingConfig  # when a kerb's wait prices its crossing
+
+
 class Planner:
     """The navigator's current plan: transition system, task plan and grid path.
 
@@ -36,14 +48,14 @@ class Planner:
         self,
         agent_map: AgentMap,
         goal_xy_m: tuple[float, float] | None,
-        regions: RegionConfig,
-        cost_map: CostMapConfig,
+        settings: PlannerSettings,
         standing: StandingObstacles,
         tracker: TaskTracker,
     ):
-        self.regions = RegionUpdates(agent_map, regions)
+        self.regions = RegionUpdates(agent_map, settings.regions)
+        self.kerb_waits = KerbWaits(settings.crossing)
         self.goal_xy_m = goal_xy_m
-        self.cost_map = cost_map
+        self.cost_map = settings.cost_map
         self.standing = standing
         self.tracker = tracker
         self.ts: TransitionSystem | None = None
@@ -55,7 +67,10 @@ class Planner:
         tracker = self.tracker
         self.standing.clear()  # standing obstacles are stamped afresh after a full replan
         self.ts = ts = build_transition_system(
-            self.regions.regrow(), self.goal_xy_m, unseen_cost=self.cost_map.unseen_cost
+            self.regions.regrow(),
+            self.goal_xy_m,
+            unseen_cost=self.cost_map.unseen_cost,
+            region_prices=self.kerb_waits.prices,
         )
         try:
             start = ts.region_at(xy_m[0], xy_m[1], self.cost_map.start_snap_m)
@@ -76,6 +91,12 @@ class Planner:
             path = self._plan_path(xy_m)
         self.path = path
         return PlanAttempt(start, path.found, path.reason)
+
+    def note_kerb_wait(self, time_s: float, decision: CrossingDecision) -> bool:
+        """The crossing guard's word this step; True when a crossing it held the agent at
+        got a (higher) price: the next replan is to see it."""
+        region_map = None if self.ts is None else self.ts.region_map
+        return self.kerb_waits.note(time_s, decision, region_map)
 
     def reroute_around_standing(
         self, xy_m: tuple[float, float], obstacles: list[MovingObstacle], time_s: float

@@ -63,6 +63,10 @@ class ReplanSchedule:
         self._free_labels = free_labels
         self._task_changed = True
 
+    def replan_soon(self) -> None:
+        """Something the plan depends on changed (not the map): replan at the next step."""
+        self.due_s = -math.inf
+
     def replan_due(self, time_s: float, has_path: bool) -> bool:
         if self._task_changed or not has_path:
             return True

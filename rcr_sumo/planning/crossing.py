@@ -125,6 +125,12 @@ class CrossingConfig:
     # a road), turning round in the lane is worse than going on
     max_step_back_m: float = 3.0
     hurry_weight_speed: float = 2.0  # the DWA's weight_speed while hurrying (see above)
+    # A crossing that keeps the agent at its kerb this long (in all; about one cycle of a
+    # light: SUMO's programs run 60-120 s) is priced for the planner at the wait so far,
+    # each second as this many metres more walk, and priced again each time as long again
+    # (rcr_sumo.navigation.kerb_waits): another way competes with it. 0: never priced.
+    reroute_after_s: float = 90.0
+    waiting_price_m_per_s: float = 1.0  # (see reroute_after_s)
 
     @property
     def fresh_green_window_s(self) -> float:
@@ -161,6 +167,8 @@ class CrossingConfig:
             "moving_vehicle_margin_m",
             "hurry_weight_speed",
             "max_step_back_m",
+            "reroute_after_s",
+            "waiting_price_m_per_s",
         )
 
 

@@ -16,7 +16,7 @@ must visit several regions in turn (``F(a & F b)``) becomes one Dijkstra leg per
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -72,6 +72,9 @@ class Corridor:
     # cells of regions the agent has not seen (None: none), and what a metre there costs
     unseen: np.ndarray | None = None
     unseen_cost: float = 1.0
+    # what a metre costs over 1 in the cells of priced regions (the transition system's
+    # region_prices; None: no region is priced)
+    surcharge: np.ndarray | None = None
 
     def window_cells(self, x_m, y_m):
         """(row, col) window indices of points, and whether they are inside the window."""
@@ -99,6 +102,13 @@ class Corridor:
             return np.zeros(np.shape(x_m), bool)
         row, col, inside = self.window_cells(x_m, y_m)
         return inside & self.unseen[row, col]
+
+    def surcharge_at(self, x_m, y_m) -> np.ndarray:
+        """What a metre at points (arrays fine) costs over 1 for their regions' prices."""
+        if self.surcharge is None:
+            return np.zeros(np.shape(x_m))
+        row, col, inside = self.window_cells(x_m, y_m)
+        return np.where(inside, self.surcharge[row, col], 0.0)
 
 
 @dataclass(frozen=True)
@@ -128,11 +138,19 @@ class GlobalPath:
 
     @property
     def priced_length_m(self) -> float:
-        """The length with each unseen metre at the corridor's ``unseen_cost``: what the
-        trigger compares (equal to ``length_m`` at the paper's ``unseen_cost = 1``)."""
-        if self.corridor is None or self.corridor.unseen_cost == 1.0:
+        """The length with each unseen metre at the corridor's ``unseen_cost`` and each metre
+        in a priced region at its price: what the trigger compares (equal to ``length_m``
+        at the paper's ``unseen_cost = 1`` with no region priced)."""
+        corridor = self.corridor
+        if corridor is None:
             return self.length_m
-        return self.length_m + (self.corridor.unseen_cost - 1.0) * self.unseen_m
+        length_m = self.length_m
+        if corridor.unseen_cost != 1.0:
+            length_m += (corridor.unseen_cost - 1.0) * self.unseen_m
+        if corridor.surcharge is not None and len(self.smoothed_xy_m) >= 2:
+            points, pieces_m = _midpoints(self.smoothed_xy_m, corridor.resolution_m / 2)
+            length_m += float(np.sum(pieces_m * corridor.surcharge_at(points[:, 0], points[:, 1])))
+        return length_m
 
 
 def _midpoints(path_xy_m: np.ndarray, step_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -152,11 +170,13 @@ def build_corridor(
     region_indices,
     config: CostMapConfig,
     blocked_discs: Sequence[tuple[float, float, float]] = (),
+    region_prices: Mapping[str, float] | None = None,
 ) -> Corridor:
     """The corridor of the given regions: their cells, with inflated costs near the edges.
 
     ``blocked_discs`` are (x, y, radius) [m] of standing obstacles; cells whose centre is
     within radius + the robot's radius of one are taken out of the corridor.
+    ``region_prices`` (region name -> factor >= 1) multiply the cost of their cells.
     """
     smap = region_map.semantic_map
     rows, cols = smap.shape
@@ -185,9 +205,38 @@ def build_corridor(
     unseen = _unseen_cells(region_map, region_indices, row0, col0, (h, w))
     if unseen is not None and config.unseen_cost != 1.0:
         cost = np.where(unseen, cost * config.unseen_cost, cost)
+    surcharge = _surcharge(region_map, region_indices, region_prices or {}, row0, col0, (h, w))
+    if surcharge is not None:
+        cost = cost * (1.0 + surcharge)
     return Corridor(
-        row0, col0, allowed, cost, smap.resolution_m, smap.origin_xy_m, unseen, config.unseen_cost
+        row0,
+        col0,
+        allowed,
+        cost,
+        smap.resolution_m,
+        smap.origin_xy_m,
+        unseen,
+        config.unseen_cost,
+        surcharge,
     )
+
+
+def _surcharge(region_map: RegionMap, region_indices, region_prices, row0, col0, shape):
+    """The window's price over 1 in the cells of priced regions, or None if none is priced."""
+    names = [region_map.regions[i].name for i in region_indices]
+    priced = [
+        (i, region_prices[name])
+        for i, name in zip(region_indices, names, strict=True)
+        if region_prices.get(name, 1.0) != 1.0
+    ]
+    if not priced:
+        return None
+    cols = region_map.semantic_map.shape[1]
+    surcharge = np.zeros(shape)
+    for index, price in priced:
+        rows, cells_cols = np.divmod(region_map.cells_of(index), cols)
+        surcharge[rows - row0, cells_cols - col0] = price - 1.0
+    return surcharge
 
 
 def _unseen_cells(region_map: RegionMap, region_indices, row0: int, col0: int, shape):
@@ -261,7 +310,7 @@ def plan_global_path(
     region_map = ts.region_map
     index_of = region_map.index_of_name
     indices = [index_of[name] for name in corridor_regions]
-    corridor = build_corridor(region_map, indices, config, blocked_discs)
+    corridor = build_corridor(region_map, indices, config, blocked_discs, ts.region_prices)
     graph, local_of_window, window_of_local = _grid_graph(corridor)
     source = _snap_into_corridor(corridor, local_of_window, start_xy_m, config.start_snap_m)
     if source is None:

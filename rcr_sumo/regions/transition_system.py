@@ -11,8 +11,10 @@ stay where it is). ``L(s)`` (:meth:`TransitionSystem.props`) holds
 
 Transition costs are boundary-aware: from the centre of ``s`` to the mean midpoint of the
 boundary it shares with ``s'`` and on to the centre of ``s'`` (never less than the straight
-line between the centres). The initial state ``s0`` is not stored: the planner is told
-where the robot is each time it plans.
+line between the centres), each half at its region's price: 1, ``unseen_cost`` in an
+unseen region, or the price the caller sets for a region (``region_prices``: a crossing
+the agent waited at for minutes). The initial state ``s0`` is not stored: the planner is
+told where the robot is each time it plans.
 
 The graph is held as compressed adjacency lists (built with scipy, so a town of thousands
 of regions costs milliseconds); :attr:`TransitionSystem.graph` gives it as a networkx graph
@@ -43,6 +45,9 @@ class TransitionSystem:
     region_map: RegionMap
     goal_region: str | None = None
     extra_props: Mapping[str, frozenset[str]] = field(default_factory=dict)
+    # region name -> the factor its metres are priced at (>= 1); the grid path prices the
+    # cells of these regions the same way (see build_transition_system)
+    region_prices: Mapping[str, float] = field(default_factory=dict)
     _indptr: list = field(default_factory=list, repr=False)
     _neighbours: list = field(default_factory=list, repr=False)
     _weights_m: list = field(default_factory=list, repr=False)
@@ -144,12 +149,16 @@ def build_transition_system(
     extra_props: Mapping[str, frozenset[str] | set[str]] | None = None,
     goal_snap_m: float = 2.0,
     unseen_cost: float = 1.0,
+    region_prices: Mapping[str, float] | None = None,
 ) -> TransitionSystem:
     """The TS of ``region_map``, with ``goal`` true in the region holding ``goal_xy_m``.
 
     ``extra_props`` maps region names to further propositions. A goal point in no region is
     snapped to the nearest region within ``goal_snap_m``; farther, it is a PlanningError.
     ``unseen_cost``: a metre inside an unseen (``unknown``) region weighs this many.
+    ``region_prices``: region name -> the factor (>= 1) a metre inside it weighs; names not
+    in ``region_map`` are left out (a price learned earlier in an episode outlives a map
+    in which its region is not there yet).
     """
     goal_region = None
     if goal_xy_m is not None:
@@ -164,18 +173,33 @@ def build_transition_system(
         if name not in region_map.index_of_name:
             raise PlanningError(f"extra propositions for unknown region {name!r}")
         extra[name] = frozenset(props)
-    indptr, neighbours, weights = _adjacency_lists(region_map, unseen_cost)
-    return TransitionSystem(region_map, goal_region, extra, indptr, neighbours, weights)
+    prices = _known_prices(region_map, region_prices or {})
+    indptr, neighbours, weights = _adjacency_lists(region_map, unseen_cost, prices)
+    return TransitionSystem(region_map, goal_region, extra, prices, indptr, neighbours, weights)
 
 
-def _adjacency_lists(region_map: RegionMap, unseen_cost: float) -> tuple[list, list, list]:
+def _known_prices(region_map: RegionMap, region_prices: Mapping[str, float]) -> dict[str, float]:
+    """The prices of the regions ``region_map`` has, checked (a price is a factor >= 1)."""
+    for name, price in region_prices.items():
+        if not price >= 1.0 or price == float("inf"):
+            raise PlanningError(f"the price of region {name!r} must be a number >= 1, not {price}")
+    index_of = region_map.index_of_name
+    return {name: float(p) for name, p in region_prices.items() if name in index_of}
+
+
+def _adjacency_lists(
+    region_map: RegionMap, unseen_cost: float, region_prices: Mapping[str, float]
+) -> tuple[list, list, list]:
     """CSR adjacency (both directions plus self-loops) with boundary-aware costs [m]: from
     one centre to the shared boundary and on to the other, each half at its region's price
-    (``unseen_cost`` in an unseen region, else 1)."""
+    (``unseen_cost`` in an unseen region, ``region_prices`` where set, else 1)."""
     n = len(region_map.regions)
     adjacency = region_map.adjacency
     centres = np.array([r.centre_xy_m for r in region_map.regions], float).reshape(n, 2)
     price = np.array([unseen_cost if r.label == Label.UNKNOWN else 1.0 for r in region_map.regions])
+    index_of = region_map.index_of_name
+    for name, region_price in region_prices.items():
+        price[index_of[name]] = region_price
     first, second = adjacency.first, adjacency.second
     boundary = np.stack([adjacency.boundary_x_m, adjacency.boundary_y_m], axis=1)
     cost = price[first] * np.hypot(*(boundary - centres[first]).T) + price[second] * np.hypot(
