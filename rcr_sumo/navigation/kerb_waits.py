@@ -23,24 +23,30 @@ import numpy as np
 
 from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.planning.crossing import CrossingConfig, CrossingDecision
+from rcr_sumo.planning.dwa import distance_to_polyline
 from rcr_sumo.regions.growing import NO_REGION, RegionMap
 
 _CROSSING_LABELS = (Label.ROAD, Label.CROSSWALK)
 
 
-def crossing_regions(region_map: RegionMap, line_xy_m: np.ndarray) -> list[str]:
-    """The road and crosswalk regions a line across runs through, in the order met."""
+def crossing_regions(region_map: RegionMap, line_xy_m: np.ndarray, within_m: float) -> list[str]:
+    """The road and crosswalk regions with a cell centre within ``within_m`` of a line
+    across (its points), by name."""
     line = np.asarray(line_xy_m, float).reshape(-1, 2)
     if len(line) == 0:
         return []
-    rows, cols = region_map.semantic_map.cell_of(line[:, 0], line[:, 1])
+    smap = region_map.semantic_map
+    low, high = line.min(0) - within_m, line.max(0) + within_m
+    (r0, c0), (r1, c1) = (np.asarray(smap.cell_of(x, y), int) for x, y in (low, high))
+    rows, cols = np.meshgrid(np.arange(r0, r1 + 1), np.arange(c0, c1 + 1), indexing="ij")
+    rows, cols = rows.ravel(), cols.ravel()
     indices = region_map.index_at_cells(rows, cols)
-    names: list[str] = []
-    for index in indices[indices != NO_REGION]:
-        region = region_map.regions[int(index)]
-        if region.label in _CROSSING_LABELS and region.name not in names:
-            names.append(region.name)
-    return names
+    keep = indices != NO_REGION
+    rows, cols, indices = rows[keep], cols[keep], indices[keep]
+    xs, ys = smap.cell_centre(rows, cols)
+    near = distance_to_polyline(np.stack([xs, ys], axis=1), line) <= within_m
+    regions = [region_map.regions[int(i)] for i in np.unique(indices[near])]
+    return sorted(region.name for region in regions if region.label in _CROSSING_LABELS)
 
 
 def line_length_m(line_xy_m: np.ndarray) -> float:
@@ -57,6 +63,8 @@ class KerbWaits:
         self.waited_s: dict[str, float] = {}  # region name -> time held at its kerb
         self._priced_at_s: dict[str, float] = {}  # region name -> its wait when last priced
         self._last_time_s: float | None = None
+        # the regions of the last line waited at: a waiting agent's line barely changes
+        self._near_line: tuple[RegionMap | None, list[float], list[str]] = (None, [], [])
 
     def note(self, time_s: float, decision: CrossingDecision, region_map: RegionMap | None) -> bool:
         """One step's guard decision at ``time_s``; True when a price changed (then the plan
@@ -68,7 +76,7 @@ class KerbWaits:
             return False
         line = decision.stretch.line_xy_m
         changed = False
-        for name in crossing_regions(region_map, line):
+        for name in self._regions_near(line, region_map):
             waited_s = self.waited_s.get(name, 0.0) + step_s
             self.waited_s[name] = waited_s
             if waited_s >= self._priced_at_s.get(name, 0.0) + after_s:
@@ -76,6 +84,15 @@ class KerbWaits:
                 self.prices[name] = self._price(waited_s, line, region_map)
                 changed = True
         return changed
+
+    def _regions_near(self, line_xy_m: np.ndarray, region_map: RegionMap) -> list[str]:
+        """:func:`crossing_regions` of the line, kept while its ends stay within a metre."""
+        ends = np.rint(np.asarray(line_xy_m, float)[[0, -1]]).ravel().tolist()
+        kept_map, kept_ends, names = self._near_line
+        if kept_map is not region_map or kept_ends != ends:
+            names = crossing_regions(region_map, line_xy_m, self.config.priced_within_m)
+            self._near_line = (region_map, ends, names)
+        return names
 
     def _price(self, waited_s: float, line_xy_m: np.ndarray, region_map: RegionMap) -> float:
         """The factor that makes the line across cost its length plus the wait's metres."""

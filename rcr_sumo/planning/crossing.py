@@ -131,6 +131,7 @@ class CrossingConfig:
     # (rcr_sumo.navigation.kerb_waits): another way competes with it. 0: never priced.
     reroute_after_s: float = 90.0
     waiting_price_m_per_s: float = 1.0  # (see reroute_after_s)
+    priced_within_m: float = 15.0  # the street's regions this close to the line are priced
 
     @property
     def fresh_green_window_s(self) -> float:
@@ -169,6 +170,7 @@ class CrossingConfig:
             "max_step_back_m",
             "reroute_after_s",
             "waiting_price_m_per_s",
+            "priced_within_m",
         )
 
 

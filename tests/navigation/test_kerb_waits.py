@@ -45,20 +45,23 @@ def _waiting_at(line_xy_m) -> CrossingDecision:
 NEAR_LINE = [(30.0, 18.25 + 0.5 * k) for k in range(12)]  # over the near crosswalk, 5.5 m
 
 
-def test_the_regions_of_a_line_across_are_its_road_and_crosswalk_regions():
+def test_the_regions_of_a_line_across_are_the_streets_road_and_crosswalk_regions_near_it():
     regions = grow_regions(_two_crosswalks())
     near = regions.region_at(30.0, 21.0).name
-    assert crossing_regions(regions, NEAR_LINE) == [near]
-    # a line from the sidewalk over the road: the sidewalk is no part of the crossing
+    west, east = regions.region_at(20.0, 21.0).name, regions.region_at(40.0, 21.0).name
+    assert crossing_regions(regions, NEAR_LINE, 0.3) == [near]
+    # the street within 15 m: the road on both sides, not the crosswalk 18 m on
+    assert crossing_regions(regions, NEAR_LINE, 15.0) == sorted([near, west, east])
+    # a line from the sidewalk over the road: the sidewalks are no part of the crossing
     over_road = [(10.0, 16.5), (10.0, 21.0), (10.0, 25.5)]
-    assert crossing_regions(regions, over_road) == [regions.region_at(10.0, 21.0).name]
-    assert crossing_regions(regions, np.zeros((0, 2))) == []
+    assert crossing_regions(regions, over_road, 1.0) == [regions.region_at(10.0, 21.0).name]
+    assert crossing_regions(regions, np.zeros((0, 2)), 15.0) == []
 
 
 def test_a_crossing_is_priced_after_the_wait_and_again_as_it_grows():
     regions = grow_regions(_two_crosswalks())
     near = regions.region_at(30.0, 21.0).name
-    config = CrossingConfig(reroute_after_s=30.0, waiting_price_m_per_s=1.0)
+    config = CrossingConfig(reroute_after_s=30.0, waiting_price_m_per_s=1.0, priced_within_m=0.3)
     waits = KerbWaits(config)
     changes = []
     for step in range(901):  # 90 s at 0.1 s, waiting all the time
@@ -68,6 +71,7 @@ def test_a_crossing_is_priced_after_the_wait_and_again_as_it_grows():
     length_m = 5.5
     assert waits.prices[near] == pytest.approx(1.0 + 90.0 / length_m)
     assert waits.waited_s[near] == pytest.approx(90.0)
+    assert list(waits.prices) == [near]
 
 
 def test_only_the_steps_held_at_the_kerb_count_and_zero_turns_it_off():
@@ -77,7 +81,8 @@ def test_only_the_steps_held_at_the_kerb_count_and_zero_turns_it_off():
     for step in range(600):  # 60 s, held every other second only
         decision = _waiting_at(NEAR_LINE) if (step // 10) % 2 else walking
         waits.note(step * 0.1, decision, regions)
-    assert sum(waits.waited_s.values()) == pytest.approx(30.0, abs=0.2)
+    near = regions.region_at(30.0, 21.0).name
+    assert waits.waited_s[near] == pytest.approx(30.0, abs=0.2)
     off = KerbWaits(CrossingConfig(reroute_after_s=0.0))
     assert not any(off.note(step * 0.1, _waiting_at(NEAR_LINE), regions) for step in range(3000))
     assert off.prices == {}
