@@ -154,8 +154,9 @@ class RelaxationPolicy:
 
     def __post_init__(self) -> None:
         self._method = method_class(self.config.method).for_config(self.config)
-        # tried and did not shorten the walk: region -> (x, y, relaxations made) at the time
-        self._useless: dict[str, tuple[float, float, int]] = {}
+        # tried and did not shorten the walk: region -> (x, y, (relaxations made, region
+        # prices)) at the time
+        self._useless: dict[str, tuple[float, float, tuple]] = {}
         self._classes = constrained_classes(self.original_task)
         self._weight = (
             self.config.weight_for_map(self.map_size_m) if self.config.uses_scores else 0.0
@@ -258,10 +259,11 @@ class RelaxationPolicy:
         the same), at 25 ms each.
         """
         x_m, y_m = context.agent_xy_m
+        state = (len(self.relaxed), dict(context.transition_system.region_prices))
         tried = 0
         for scored in ranked:
             candidate = scored.candidate
-            if self._known_useless(candidate.region, x_m, y_m):
+            if self._known_useless(candidate.region, x_m, y_m, state):
                 continue
             if tried == self.trial_candidates:
                 break
@@ -279,16 +281,17 @@ class RelaxationPolicy:
             found = path is not None and path.found
             if found and path.priced_length_m < d_robot_m - self.min_gain_m:
                 return candidate
-            self._useless[candidate.region] = (x_m, y_m, len(self.relaxed))
+            self._useless[candidate.region] = (x_m, y_m, state)
         return None
 
-    def _known_useless(self, region: str, x_m: float, y_m: float) -> bool:
-        """Whether ``region`` was tried nearby, with the same relaxations, in vain."""
+    def _known_useless(self, region: str, x_m: float, y_m: float, state: tuple) -> bool:
+        """Whether ``region`` was tried nearby in vain, with the same relaxations and the
+        same regions priced (kerb waits: a crossing priced since may make it worth it)."""
         tried = self._useless.get(region)
         if tried is None:
             return False
-        tried_x_m, tried_y_m, relaxations = tried
-        if relaxations != len(self.relaxed):
+        tried_x_m, tried_y_m, tried_state = tried
+        if tried_state != state:
             return False
         return math.hypot(x_m - tried_x_m, y_m - tried_y_m) <= USEFULNESS_RADIUS_M
 

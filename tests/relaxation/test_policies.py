@@ -340,3 +340,29 @@ def test_the_priced_d_min_is_the_papers_manhattan_distance_at_unseen_cost_1():
 def test_an_unknown_class_to_relax_out_of_sight_is_refused():
     with pytest.raises(ConfigError, match="relax_out_of_sight"):
         RelaxationConfig(relax_out_of_sight=("crosswalk", "lava"))
+
+
+def test_a_crossing_priced_by_its_wait_makes_a_candidate_tried_in_vain_worth_trying_again():
+    """A light that never turns green at the crosswalk reactive relaxed first: once the wait
+    has priced that crossing over the detour, the crosswalk 20 m on, tried in vain while
+    the price was low, is tried again and relaxed (trials in vain are kept per agent place,
+    relaxations and prices)."""
+    from dataclasses import replace
+
+    from rcr_sumo.sim.kinematic import ScriptedSignal
+
+    town = street(100, [(Label.CROSSWALK, 40.0, 44.0), (Label.CROSSWALK, 70.0, 74.0)])
+    crossing = replace(FULL_VIEW.crossing, reroute_after_s=15.0)
+    config = replace(FULL_VIEW, crossing=crossing)
+    policy = RelaxationPolicy(RelaxationConfig(), SIDEWALKS_ONLY, 100.0, config.cost_map)
+    never_green = ScriptedSignal("near", 40.0, 44.0, 18.0, 24.0, 0.0, 1000.0)
+    world = KinematicWorld(town, Pose(30.0, SOUTH_Y_M, 0.0), signals=[never_green])
+    navigator = Navigator(world, policy.initial_task(), GOAL_ACROSS, config, policy=policy)
+    result = navigator.run(2500)
+    assert result.status is NavigationStatus.REACHED
+    near, far = (navigator.transition_system.region_at(x, 21.0) for x in (42.0, 72.0))
+    assert policy.relaxed[:1] == [near] and far in policy.relaxed
+    assert policy.decisions[-1].time_s > 15.0  # relaxed once the wait had priced the near one
+    crossed = [p.x_m for p, label in zip(world.trace, world.visited_labels, strict=True)
+               if label == Label.CROSSWALK]
+    assert crossed and min(crossed) >= 69.5
