@@ -3,9 +3,14 @@
 The crossing guard holds the agent at a kerb until the crossing is safe. At a street that
 has jammed, or a light that gives walkers 5 s of every 90, that can be the rest of the
 episode, and the planner knows nothing of it: it keeps planning over the crossing it waits
-at. So the time the guard holds the agent is summed for each road and crosswalk region of
-the line across, and once a region's sum reaches ``CrossingConfig.reroute_after_s`` the
-region is priced for the planner: its metres cost a factor that makes the line across
+at. So the time the guard holds the agent is summed for each road and crosswalk region
+within ``CrossingConfig.priced_within_m`` of the line across (the street there, not only
+the crosswalk: a jam holds the road beside it as well, and a road region relaxed beside
+the priced crosswalk would only lead back into the same queue), from the last time the
+agent set foot on a street: a red light, however long, ends in a crossing, and the waits at
+the legs of one junction crossed one after the other do not add up. Once a region's sum
+reaches ``reroute_after_s`` (longer than a light's red: SUMO's programs run 60-120 s)
+the region is priced for the planner: its metres cost a factor that makes the line across
 cost its length plus ``waiting_price_m_per_s`` metres for each second waited there, as if
 the wait were a walk. It is priced again each time the sum grows by another
 ``reroute_after_s``.
@@ -60,7 +65,8 @@ class KerbWaits:
     def __init__(self, config: CrossingConfig):
         self.config = config
         self.prices: dict[str, float] = {}  # region name -> price factor, for the planner
-        self.waited_s: dict[str, float] = {}  # region name -> time held at its kerb
+        # region name -> time held at its kerb since the agent was last on a street
+        self.waited_s: dict[str, float] = {}
         self._priced_at_s: dict[str, float] = {}  # region name -> its wait when last priced
         self._last_time_s: float | None = None
         # the regions of the last line waited at: a waiting agent's line barely changes
@@ -72,9 +78,13 @@ class KerbWaits:
         step_s = 0.0 if self._last_time_s is None else max(0.0, time_s - self._last_time_s)
         self._last_time_s = time_s
         after_s = self.config.reroute_after_s
-        if after_s == 0 or not decision.wait or decision.stretch is None or region_map is None:
+        stretch = decision.stretch
+        if stretch is not None and stretch.on_crossing:  # on the street: the waits are over
+            self.waited_s.clear()
+            self._priced_at_s.clear()
+        if after_s == 0 or not decision.wait or stretch is None or region_map is None:
             return False
-        line = decision.stretch.line_xy_m
+        line = stretch.line_xy_m
         changed = False
         for name in self._regions_near(line, region_map):
             waited_s = self.waited_s.get(name, 0.0) + step_s

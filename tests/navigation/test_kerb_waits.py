@@ -88,6 +88,22 @@ def test_only_the_steps_held_at_the_kerb_count_and_zero_turns_it_off():
     assert off.prices == {}
 
 
+def test_waits_at_two_kerbs_with_a_crossing_between_do_not_add_up():
+    """The legs of one junction crossed one after the other: two reds of 70 s are two waits,
+    not one of 140 s (the street's regions near both lines are the same)."""
+    regions = grow_regions(_two_crosswalks())
+    waits = KerbWaits(CrossingConfig(reroute_after_s=120.0))
+    across = CrossingStretch(0.0, 5.0, np.asarray(NEAR_LINE), True, True)
+    on_street = CrossingDecision(False, "", across)
+    steps = [_waiting_at(NEAR_LINE)] * 700 + [on_street] * 60 + [_waiting_at(NEAR_LINE)] * 700
+    assert not any(waits.note(k * 0.1, d, regions) for k, d in enumerate(steps))
+    assert waits.prices == {}
+    # without the crossing between, the same waits price the street
+    waits = KerbWaits(CrossingConfig(reroute_after_s=120.0))
+    steps = [_waiting_at(NEAR_LINE)] * 1400
+    assert any(waits.note(k * 0.1, d, regions) for k, d in enumerate(steps))
+
+
 def test_a_negative_wait_setting_is_refused():
     with pytest.raises(ConfigError, match="reroute_after_s = -1"):
         CrossingConfig(reroute_after_s=-1.0)
@@ -148,7 +164,7 @@ FULL_MAP = NavigatorConfig(sensor=SensorConfig(full=True))
 
 def test_a_light_that_never_turns_green_sends_the_agent_to_the_other_crosswalk():
     crossing = replace(FULL_MAP.crossing, reroute_after_s=20.0)
-    world, navigator, reports = _walk(replace(FULL_MAP, crossing=crossing), 1800)
+    world, _, reports = _walk(replace(FULL_MAP, crossing=crossing), 1800)
     statuses = [r.status for r in reports]
     assert NavigationStatus.REACHED in statuses
     reached = statuses.index(NavigationStatus.REACHED)
