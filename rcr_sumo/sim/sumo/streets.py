@@ -20,8 +20,9 @@ from rcr_sumo.files import atomic_write
 from rcr_sumo.maps.vehicle_classes import MOTOR_TRAFFIC_CLASSES
 
 # 2: bicycle-only lanes are no longer roads; 3, 4: lane ids; 5, 6: junctions' internal lanes;
-# 7: lane and edge ids kept apart when following a junction's lanes
-STREETS_FORMAT_VERSION = 7
+# 7: lane and edge ids kept apart when following a junction's lanes; 8: shared lanes (motor
+# traffic and pedestrians) are roads
+STREETS_FORMAT_VERSION = 8
 
 
 @dataclass(frozen=True)
@@ -125,9 +126,12 @@ class StreetGeometry:
 
 
 def carries_motor_traffic(permissions) -> bool:
-    """A road the agent is put on (keepRoute 6), so that vehicles on it see the agent."""
-    permissions = set(permissions)
-    return "pedestrian" not in permissions and bool(permissions & MOTOR_TRAFFIC_CLASSES)
+    """A road the agent is put on (keepRoute 6), so that vehicles on it see the agent: a
+    lane of motor traffic, also where pedestrians may walk on it too (a living street, a
+    service road), as the map calls it road. Left out, SUMO kept the person on its home
+    route there and cars drove into it at walking pace (village reactive 42, 66 and 90 at
+    ``5a40653``, all on one living street)."""
+    return bool(set(permissions) & MOTOR_TRAFFIC_CLASSES)
 
 
 def _internal_lanes_between_walkable_edges(net) -> set[str]:

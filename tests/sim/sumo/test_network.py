@@ -86,7 +86,10 @@ def test_only_lanes_with_motor_traffic_are_roads_the_agent_is_put_on():
     assert carries_motor_traffic({"bus"})  # a bus lane
     assert not carries_motor_traffic({"bicycle"})  # a cycle path (SUMO: "no sidewalk")
     assert not carries_motor_traffic({"bicycle", "emergency"})
-    assert not carries_motor_traffic({"pedestrian", "passenger"})  # a shared space
+    # a living street (cars and pedestrians share its lane): cars drive on it, so they must
+    # see the agent there (test_person.py::test_a_car_stops_for_the_agent_on_a_living_street)
+    assert carries_motor_traffic({"pedestrian", "passenger"})
+    assert not carries_motor_traffic({"pedestrian", "bicycle"})  # a shared footway
     assert not carries_motor_traffic({"tram"})
 
 

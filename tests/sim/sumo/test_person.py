@@ -23,6 +23,7 @@ from tests.sim.sumo.helpers import (
     WALK_START,
     WALK_WAYPOINTS,
     commands_through,
+    plain_net,
     sumo_world,
     watch_car,
     write_single_car,
@@ -121,6 +122,38 @@ def test_a_car_stops_for_the_agent_inside_a_junction(cache_dir, tmp_path):
     assert lane.startswith(":B1_") and lane in StreetGeometry.from_net(GRID_NET).road_lane_ids
     assert min_speed < 0.1 and front_y < 100.0 - 0.3
     assert gap > 0.5
+
+
+def test_a_car_stops_for_the_agent_on_a_living_street(cache_dir, tmp_path):
+    # a lane cars and pedestrians share (OSM's living streets, village's 232830824): the
+    # map calls it road, and left off the bridge's roads the person was kept on its home
+    # route there; cars drove into it at walking pace (village reactive 42, 66, 90)
+    net = plain_net(
+        tmp_path,
+        '<node id="n0" x="0" y="0"/><node id="n1" x="120" y="0"/>',
+        '<edge id="living" from="n0" to="n1" numLanes="1" speed="2.78" width="3.2" '
+        'allow="pedestrian passenger"/>',
+    )
+    (x0, y_m), _ = sumolib.net.readNet(str(net)).getLane("living_0").getShape()[:2]
+    routes = tmp_path / "living.rou.xml"
+    routes.write_text(
+        '<routes>\n  <vType id="car" vClass="passenger"/>\n'
+        '  <vehicle id="car0" type="car" depart="0" departSpeed="max">\n'
+        '    <route edges="living"/>\n  </vehicle>\n</routes>\n'
+    )
+    agent = Pose(x0 + 40.0, y_m, 0.0)
+    min_speed, min_gap = math.inf, math.inf
+    with sumo_world(TrafficFiles(route_paths=(routes,)), agent, cache_dir, net=net) as world:
+        for _ in range(400):  # 40 s: the car needs 15 s to get there
+            world.apply_command(0.0, 0.0)
+            world.step()
+            cars = world.nearby_obstacles(60.0)
+            if cars and world.time_s > 20.0:
+                min_speed = min(min_speed, cars[0].speed_mps)
+            min_gap = min(min_gap, world.safety_report().min_clearance_m)
+        lane = world.sumo_agent_lane()
+    assert min_speed < 0.1 and min_gap > 0.5, (min_speed, min_gap)  # waiting behind it
+    assert lane == "living_0"
 
 
 def test_a_car_ignores_the_agent_on_the_sidewalk(cache_dir, tmp_path):
