@@ -49,17 +49,35 @@ def entered_m(
     samples: PathSamples, agent_s_m: float, label_at: LabelLookup, config: CrossingConfig
 ) -> float:
     """How far back along the path the agent stepped onto the road or crosswalk it is on:
-    the distance to the last sample behind it that is neither (at most ``max_crossing_m``)."""
+    the distance to the last sample behind it that is neither (at most ``max_crossing_m``).
+
+    ``math.inf`` where the path shows no way back off the street: no such sample behind
+    the agent (a path replanned on the road starts where the agent stands), or the point
+    it would step back to (:func:`step_back_to_s`) is on the street again (the path ran
+    along the street's edge). Stepping back there meant staying in the lane: on village's
+    living street an agent whose path began where it stood "stepped back" to that spot for
+    9 s until a car drove into it (reactive 66 at ``5a40653``), another turned on the spot
+    in the lane to step back to a road point behind it (reactive 90)."""
     s_all = samples.s_m
     lo = int(np.searchsorted(s_all, agent_s_m - config.max_crossing_m))
     hi = int(np.searchsorted(s_all, agent_s_m, side="right"))
     if hi <= lo:
-        return 0.0
+        return math.inf
     points = samples.xy_m[lo:hi]
     off_road = np.flatnonzero(~IS_TRAFFIC_LABEL[label_at(points[:, 0], points[:, 1])])
     if not len(off_road):
-        return float(agent_s_m - s_all[lo])
-    return float(agent_s_m - s_all[lo + int(off_road[-1])])
+        return math.inf
+    back_m = float(agent_s_m - s_all[lo + int(off_road[-1])])
+    x_m, y_m = samples.point_at(step_back_to_s(agent_s_m, back_m, config))
+    if IS_TRAFFIC_LABEL[label_at(np.array([x_m]), np.array([y_m]))[0]]:
+        return math.inf
+    return back_m
+
+
+def step_back_to_s(agent_s_m: float, back_m: float, config: CrossingConfig) -> float:
+    """The path's arc length a step back goes to: ``kerb_clearance_m`` behind the kerb the
+    agent stepped on from, ``back_m`` behind it (or the path's start, if that is nearer)."""
+    return max(0.0, agent_s_m - back_m - config.kerb_clearance_m)
 
 
 def cover_s(distance_m: float, speed_mps: float, dwa: DwaConfig) -> float:
@@ -106,7 +124,7 @@ def watch_crossing(
         return None
     ahead_line = stretch.line_xy_m
     pace_s = stretch.exit_m / config.walk_speed_mps
-    back_to_s = max(0.0, agent_s_m - back_m - config.kerb_clearance_m)
+    back_to_s = step_back_to_s(agent_s_m, back_m, config)
     here = samples.point_at(agent_s_m)
     ahead_rad = _bearing_rad(here, samples.point_at(agent_s_m + min(1.0, stretch.exit_m)))
     back_rad = _bearing_rad(here, samples.point_at(back_to_s))
@@ -114,9 +132,10 @@ def watch_crossing(
     turn_ahead_s = _turn_s(ahead_rad - agent_yaw_rad, dwa)
     speed_ahead_mps = agent_speed_mps if turn_ahead_s == 0.0 else 0.0
     hurry_s = turn_ahead_s + cover_s(stretch.exit_m, speed_ahead_mps, dwa)
-    back_s = _turn_s(back_rad - agent_yaw_rad, dwa) + cover_s(back_m, 0.0, dwa)
     if back_m > config.max_step_back_m:
-        back_s = math.inf  # too far in to turn round: on it is
+        back_s = math.inf  # too far in to turn round (or no kerb behind): on it is
+    else:
+        back_s = _turn_s(back_rad - agent_yaw_rad, dwa) + cover_s(back_m, 0.0, dwa)
     can_step_back = not math.isinf(back_s)
     horizon_s = max(pace_s, back_s) if can_step_back else pace_s
     routes = routes_for(horizon_s) if routes_for is not None else None

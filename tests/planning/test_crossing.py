@@ -232,9 +232,9 @@ def _westbound(front_x_m, speed_mps, decel_mps2=0.0, lane_y_m=22.5):
     return car, route
 
 
-def _watch(agent_y_m, car_and_route, speed_mps=1.0, config=CONFIG):
-    samples = PathSamples.of(ACROSS, config.sample_step_m)
-    agent = (30.0, agent_y_m)
+def _watch(agent_y_m, car_and_route, speed_mps=1.0, config=CONFIG, path=ACROSS):
+    samples = PathSamples.of(path, config.sample_step_m)
+    agent = (float(path[-1][0]), agent_y_m)
     agent_s = samples.locate(agent)
     stretch = find_stretch(samples, agent_s, agent, TOWN.label_at, config)
     back_m = entered_m(samples, agent_s, TOWN.label_at, config)
@@ -262,6 +262,25 @@ def test_just_onto_the_crosswalk_before_a_car_that_cannot_stop_the_agent_steps_b
     assert escape.back_to_s_m == pytest.approx(
         2.0 - CONFIG.kerb_clearance_m, abs=CONFIG.sample_step_m
     )
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        # replanned on the road: the path starts where the agent stands, 0.5 m onto it
+        np.array([[30.0, 18.5], [30.0, 26.0]]),
+        # along the kerb's edge: off the road 0.6 m back, on the road again beyond that
+        np.array([[29.0, 19.0], [29.0, 17.75], [30.0, 17.75], [30.0, 26.0]]),
+    ],
+)
+def test_with_no_kerb_to_step_back_to_on_its_path_the_agent_hurries_on(path):
+    # the car that makes an agent 0.5 m in step back to the sidewalk above; with no
+    # sidewalk behind on the path (village reactive 66 and 90 at 5a40653: "stepped back"
+    # to its own spot, or to a road point behind it, and stood in the lane) it goes on
+    samples = PathSamples.of(path, CONFIG.sample_step_m)
+    assert entered_m(samples, samples.locate((30.0, 18.5)), TOWN.label_at, CONFIG) == math.inf
+    escape = _watch(18.5, _westbound(40.0, 14.0), path=path)
+    assert escape is not None and escape.move == HURRY and escape.vehicle_id == "west"
 
 
 def test_near_the_far_side_the_agent_hurries_on():
