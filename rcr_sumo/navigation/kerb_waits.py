@@ -1,19 +1,20 @@
 """Crossings that do not clear: the regions of a kerb the agent waited at for long are priced.
 
 The crossing guard holds the agent at a kerb until the crossing is safe. At a street that
-has jammed, or a light that gives walkers 5 s of every 90, that can be the rest of the
-episode, and the planner knows nothing of it: it keeps planning over the crossing it waits
-at. So the time the guard holds the agent is summed for each road and crosswalk region
-within ``CrossingConfig.priced_within_m`` of the line across (the street there, not only
-the crosswalk: a jam holds the road beside it as well, and a road region relaxed beside
-the priced crosswalk would only lead back into the same queue), from the last time the
-agent set foot on a street: a red light, however long, ends in a crossing, and the waits at
-the legs of one junction crossed one after the other do not add up. Once a region's sum
-reaches ``reroute_after_s`` (longer than a light's red: SUMO's programs run 60-120 s)
-the region is priced for the planner: its metres cost a factor that makes the line across
-cost its length plus ``waiting_price_m_per_s`` metres for each second waited there, as if
-the wait were a walk. It is priced again each time the sum grows by another
-``reroute_after_s``.
+has jammed, or a light whose greens the agent cannot use (turning cars take the far lanes
+through each short green), that can be the rest of the episode, and the planner knows
+nothing of it: it keeps planning over the crossing it waits at. So the time the guard
+holds the agent for a vehicle or for a green about to end is summed for each road and
+crosswalk region within ``CrossingConfig.priced_within_m`` of the line across (the street
+there, not only the crosswalk: a jam holds the road beside it as well, and a road region
+relaxed beside the priced crosswalk would only lead back into the same queue), from the
+last time the agent set foot on a street. A red light does not count: its end is known and
+comes within a cycle (counted, a long red at a junction whose light was about to turn
+green sent the agent off to another leg, downtown-known pair 14). Once a region's sum
+reaches ``reroute_after_s`` the region is priced for the planner: its metres cost a
+factor that makes the line across cost its length plus ``waiting_price_m_per_s`` metres
+for each second waited there, as if the wait were a walk. It is priced again each time
+the sum grows by another ``reroute_after_s``.
 
 A priced crossing is not forbidden: where it is the only way, the plan keeps it and the
 agent waits on. Elsewhere a plan over another crossing competes with it, and the plan's
@@ -27,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from rcr_sumo.maps.semantic_map import Label
-from rcr_sumo.planning.crossing import CrossingConfig, CrossingDecision
+from rcr_sumo.planning.crossing import RED_SIGNAL, CrossingConfig, CrossingDecision
 from rcr_sumo.planning.dwa import distance_to_polyline
 from rcr_sumo.regions.growing import NO_REGION, RegionMap
 
@@ -83,6 +84,8 @@ class KerbWaits:
             self.waited_s.clear()
             self._priced_at_s.clear()
         if after_s == 0 or not decision.wait or stretch is None or region_map is None:
+            return False
+        if decision.reason == RED_SIGNAL:
             return False
         line = stretch.line_xy_m
         changed = False

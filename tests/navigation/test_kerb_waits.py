@@ -10,13 +10,19 @@ from rcr_sumo.ltl import parse, to_buchi
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigation.kerb_waits import KerbWaits, crossing_regions
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
-from rcr_sumo.planning.crossing import CrossingConfig, CrossingDecision, CrossingStretch
+from rcr_sumo.planning.crossing import (
+    RED_SIGNAL,
+    VEHICLE_APPROACHING,
+    CrossingConfig,
+    CrossingDecision,
+    CrossingStretch,
+)
 from rcr_sumo.planning.global_path import CostMapConfig, plan_global_path
 from rcr_sumo.planning.task_plan import corridor_regions, plan_task
 from rcr_sumo.regions.growing import grow_regions
 from rcr_sumo.regions.transition_system import build_transition_system
 from rcr_sumo.sim.interface import Pose
-from rcr_sumo.sim.kinematic import KinematicWorld, ScriptedSignal
+from rcr_sumo.sim.kinematic import KinematicWorld, PathMover
 from rcr_sumo.sim.perception import SensorConfig
 from tests.sim.towns import RESOLUTION_M, street_town
 
@@ -36,10 +42,10 @@ def _two_crosswalks() -> SemanticMap:
     return SemanticMap(labels, RESOLUTION_M, (0.0, 0.0), {"net": "two_crosswalks"}, segments)
 
 
-def _waiting_at(line_xy_m) -> CrossingDecision:
+def _waiting_at(line_xy_m, reason=VEHICLE_APPROACHING) -> CrossingDecision:
     line = np.asarray(line_xy_m, float)
     stretch = CrossingStretch(1.0, 7.0, line, False, True, 6.0)
-    return CrossingDecision(True, "red signal", stretch)
+    return CrossingDecision(True, reason, stretch)
 
 
 NEAR_LINE = [(30.0, 18.25 + 0.5 * k) for k in range(12)]  # over the near crosswalk, 5.5 m
@@ -83,6 +89,10 @@ def test_only_the_steps_held_at_the_kerb_count_and_zero_turns_it_off():
         waits.note(step * 0.1, decision, regions)
     near = regions.region_at(30.0, 21.0).name
     assert waits.waited_s[near] == pytest.approx(30.0, abs=0.2)
+    # a red light, however long, does not count: it ends within a cycle
+    red = KerbWaits(CrossingConfig(reroute_after_s=30.0))
+    on_red = _waiting_at(NEAR_LINE, RED_SIGNAL)
+    assert not any(red.note(k * 0.1, on_red, regions) for k in range(900))
     off = KerbWaits(CrossingConfig(reroute_after_s=0.0))
     assert not any(off.note(step * 0.1, _waiting_at(NEAR_LINE), regions) for step in range(3000))
     assert off.prices == {}
@@ -151,9 +161,16 @@ def test_a_price_below_one_is_refused_and_one_of_an_unknown_region_ignored():
     assert ts.region_prices == {}
 
 
+def car_stream(end_x_m: float, count: int = 32, every_s: float = 3.0) -> list[PathMover]:
+    """Cars every ``every_s`` along the street's lane from x = 0, each stopping at
+    ``end_x_m``: the near crosswalk never has the gap a walk across needs (3 s between
+    cars at 8 m/s), the far one beyond ``end_x_m`` has no car coming."""
+    lane = ((0.0, 21.0), (end_x_m, 21.0))
+    return [PathMover(f"car{k}", lane, 8.0, 4.5, 1.8, start_s=k * every_s) for k in range(count)]
+
+
 def _walk(config: NavigatorConfig, max_steps: int):
-    never_green = ScriptedSignal("near", NEAR_X_M[0], NEAR_X_M[1], 18.0, 24.0, 0.0, 1000.0)
-    world = KinematicWorld(_two_crosswalks(), Pose(*START, 0.0), signals=[never_green])
+    world = KinematicWorld(_two_crosswalks(), Pose(*START, 0.0), car_stream(45.0))
     navigator = Navigator(world, CROSSWALKS_ALLOWED, GOAL, config)
     reports = [navigator.step() for _ in range(max_steps)]
     return world, navigator, reports
@@ -162,25 +179,29 @@ def _walk(config: NavigatorConfig, max_steps: int):
 FULL_MAP = NavigatorConfig(sensor=SensorConfig(full=True))
 
 
-def test_a_light_that_never_turns_green_sends_the_agent_to_the_other_crosswalk():
+def test_a_street_that_never_clears_sends_the_agent_to_the_other_crosswalk():
     crossing = replace(FULL_MAP.crossing, reroute_after_s=20.0)
     world, _, reports = _walk(replace(FULL_MAP, crossing=crossing), 1800)
     statuses = [r.status for r in reports]
     assert NavigationStatus.REACHED in statuses
     reached = statuses.index(NavigationStatus.REACHED)
-    held_s = sum(1 for r in reports[:reached] if r.waiting == "red signal") * 0.1
+    held_s = sum(1 for r in reports[:reached] if r.waiting == VEHICLE_APPROACHING) * 0.1
     # it waited at the near kerb until the wait priced that crossing over the detour
     # (about 40 m there and back: one or two prices of 20 s), then went round
     assert 19.0 <= held_s <= 61.0
-    crossed_at = [p.x_m for p, label in zip(world.trace, world.visited_labels, strict=True)
-                  if label == Label.CROSSWALK]
+    crossed_at = [
+        p.x_m
+        for p, label in zip(world.trace, world.visited_labels, strict=True)
+        if label == Label.CROSSWALK
+    ]
     assert crossed_at and min(crossed_at) > FAR_X_M[0] - 0.5
     assert world.collisions == []
 
 
-def test_without_the_price_the_agent_waits_at_the_red_light_to_the_end():
+def test_without_the_price_the_agent_waits_at_the_kerb_to_the_end():
     crossing = replace(FULL_MAP.crossing, reroute_after_s=0.0)
-    world, _, reports = _walk(replace(FULL_MAP, crossing=crossing), 1800)
+    world, _, reports = _walk(replace(FULL_MAP, crossing=crossing), 900)  # while cars come
     assert reports[-1].status is NavigationStatus.RUNNING
-    assert reports[-1].waiting == "red signal"
+    assert reports[-1].waiting == VEHICLE_APPROACHING
     assert Label.CROSSWALK not in world.visited_labels
+    assert world.collisions == []

@@ -343,20 +343,19 @@ def test_an_unknown_class_to_relax_out_of_sight_is_refused():
 
 
 def test_a_crossing_priced_by_its_wait_makes_a_candidate_tried_in_vain_worth_trying_again():
-    """A light that never turns green at the crosswalk reactive relaxed first: once the wait
-    has priced that crossing over the detour, the crosswalk 20 m on, tried in vain while
+    """A street that never clears at the crosswalk reactive relaxed first: once the wait
+    has priced that crossing over the detour, the crosswalk 30 m on, tried in vain while
     the price was low, is tried again and relaxed (trials in vain are kept per agent place,
     relaxations and prices)."""
     from dataclasses import replace
 
-    from rcr_sumo.sim.kinematic import ScriptedSignal
+    from tests.navigation.test_kerb_waits import car_stream
 
     town = street(100, [(Label.CROSSWALK, 40.0, 44.0), (Label.CROSSWALK, 70.0, 74.0)])
     crossing = replace(FULL_VIEW.crossing, reroute_after_s=15.0)
     config = replace(FULL_VIEW, crossing=crossing)
     policy = RelaxationPolicy(RelaxationConfig(), SIDEWALKS_ONLY, 100.0, config.cost_map)
-    never_green = ScriptedSignal("near", 40.0, 44.0, 18.0, 24.0, 0.0, 1000.0)
-    world = KinematicWorld(town, Pose(30.0, SOUTH_Y_M, 0.0), signals=[never_green])
+    world = KinematicWorld(town, Pose(30.0, SOUTH_Y_M, 0.0), car_stream(58.0, count=40))
     navigator = Navigator(world, policy.initial_task(), GOAL_ACROSS, config, policy=policy)
     result = navigator.run(2500)
     assert result.status is NavigationStatus.REACHED
