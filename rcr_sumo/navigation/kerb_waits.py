@@ -94,8 +94,9 @@ class KerbWaits:
             self.waited_s[name] = waited_s
             if waited_s >= self._priced_at_s.get(name, 0.0) + after_s:
                 self._priced_at_s[name] = waited_s
-                self.prices[name] = self._price(waited_s, line, region_map)
-                changed = True
+                price = self._price(waited_s, line, region_map)
+                changed |= price > self.prices.get(name, 1.0)
+                self.prices[name] = max(price, self.prices.get(name, 1.0))  # learned: kept
         return changed
 
     def _regions_near(self, line_xy_m: np.ndarray, region_map: RegionMap) -> list[str]:
