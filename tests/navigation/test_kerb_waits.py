@@ -111,11 +111,11 @@ def test_waits_at_two_kerbs_with_a_crossing_between_do_not_add_up():
     # without the crossing between, the same waits price the street
     waits = KerbWaits(CrossingConfig(reroute_after_s=120.0))
     steps = [_waiting_at(NEAR_LINE)] * 2500
-    assert any(waits.note(k * 0.1, d, regions) for k, d in enumerate(steps))
+    assert sum([waits.note(k * 0.1, d, regions) for k, d in enumerate(steps)]) == 2
     learned = dict(waits.prices)  # priced at 120 s and 240 s
-    # over the street, then held 120 s again: a price learned is never lowered
+    # over the street, then held 130 s again: a price learned is never lowered
     steps = [on_street] * 10 + [_waiting_at(NEAR_LINE)] * 1300
-    assert not any(waits.note(250 + k * 0.1, d, regions) for k, d in enumerate(steps))
+    assert not any([waits.note(250 + k * 0.1, d, regions) for k, d in enumerate(steps)])
     assert waits.prices == learned
 
 
