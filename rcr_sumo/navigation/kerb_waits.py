@@ -8,9 +8,12 @@ holds the agent for a vehicle or for a green about to end is summed for each roa
 crosswalk region within ``CrossingConfig.priced_within_m`` of the line across (the street
 there, not only the crosswalk: a jam holds the road beside it as well, and a road region
 relaxed beside the priced crosswalk would only lead back into the same queue), from the
-last time the agent set foot on a street. A red light does not count: its end is known and
-comes within a cycle (counted, a long red at a junction whose light was about to turn
-green sent the agent off to another leg, downtown-known pair 14). Once a region's sum
+last time the agent set foot on a street. A red light counts only once a green has passed
+there unused (the agent held for a vehicle or for a green about to end): a red alone ends
+within a cycle, and counted from the start, a long red at a junction whose green was coming
+sent the agent off to another leg (downtown-known pair 14); but a light whose greens the
+agent cannot use holds it mostly through reds (downtown pairs 17 and 31 of the 100 at
+``5a40653``: 413 and 420 s of red at one kerb). Once a region's sum
 reaches ``reroute_after_s`` the region is priced for the planner: its metres cost a
 factor that makes the line across cost its length plus ``waiting_price_m_per_s`` metres
 for each second waited there, as if the wait were a walk. It is priced again each time
@@ -70,6 +73,7 @@ class KerbWaits:
         self.waited_s: dict[str, float] = {}
         self._priced_at_s: dict[str, float] = {}  # region name -> its wait when last priced
         self._last_time_s: float | None = None
+        self._green_missed = False  # held for something else than a red since on a street
         # the regions of the last line waited at: a waiting agent's line barely changes
         self._near_line: tuple[RegionMap | None, list[float], list[str]] = (None, [], [])
 
@@ -83,9 +87,11 @@ class KerbWaits:
         if stretch is not None and stretch.on_crossing:  # on the street: the waits are over
             self.waited_s.clear()
             self._priced_at_s.clear()
+            self._green_missed = False
         if after_s == 0 or not decision.wait or stretch is None or region_map is None:
             return False
-        if decision.reason == RED_SIGNAL:
+        self._green_missed |= decision.reason != RED_SIGNAL
+        if not self._green_missed:
             return False
         line = stretch.line_xy_m
         changed = False

@@ -125,11 +125,11 @@ class CrossingConfig:
     # a road), turning round in the lane is worse than going on
     max_step_back_m: float = 3.0
     hurry_weight_speed: float = 2.0  # the DWA's weight_speed while hurrying (see above)
-    # A crossing that keeps the agent at its kerb this long for vehicles or greens about to
-    # end (not reds; since it was last on a street) is priced for the planner at the wait
+    # A crossing that keeps the agent at its kerb this long (since it was last on a street;
+    # reds only once a green passed unused there) is priced for the planner at the wait
     # so far, each second as this many metres more walk, and priced again each time as
     # long again (rcr_sumo.navigation.kerb_waits): another way competes. 0: never priced.
-    reroute_after_s: float = 90.0
+    reroute_after_s: float = 120.0
     waiting_price_m_per_s: float = 1.0  # (see reroute_after_s)
     priced_within_m: float = 15.0  # the street's regions this close to the line are priced
 

@@ -89,10 +89,15 @@ def test_only_the_steps_held_at_the_kerb_count_and_zero_turns_it_off():
         waits.note(step * 0.1, decision, regions)
     near = regions.region_at(30.0, 21.0).name
     assert waits.waited_s[near] == pytest.approx(30.0, abs=0.2)
-    # a red light, however long, does not count: it ends within a cycle
+    # a red light alone does not count: it ends within a cycle; after a green that passed
+    # unused (a vehicle held the agent through it), the reds count too
     red = KerbWaits(CrossingConfig(reroute_after_s=30.0))
     on_red = _waiting_at(NEAR_LINE, RED_SIGNAL)
-    assert not any(red.note(k * 0.1, on_red, regions) for k in range(900))
+    assert not any([red.note(k * 0.1, on_red, regions) for k in range(900)])
+    held = [_waiting_at(NEAR_LINE)] * 20 + [on_red] * 300  # 2 s of a green, then the red
+    changed = [red.note(90 + k * 0.1, d, regions) for k, d in enumerate(held)]
+    # 30 s: the 2 s of green and the 28 s of red after (a step counts the 0.1 s before it)
+    assert changed.index(True) == 299
     off = KerbWaits(CrossingConfig(reroute_after_s=0.0))
     assert not any(off.note(step * 0.1, _waiting_at(NEAR_LINE), regions) for step in range(3000))
     assert off.prices == {}
