@@ -58,11 +58,6 @@ def crossing_regions(region_map: RegionMap, line_xy_m: np.ndarray, within_m: flo
     return sorted(region.name for region in regions if region.label in _CROSSING_LABELS)
 
 
-def line_length_m(line_xy_m: np.ndarray) -> float:
-    line = np.asarray(line_xy_m, float).reshape(-1, 2)
-    return float(np.sum(np.hypot(*np.diff(line, axis=0).T))) if len(line) > 1 else 0.0
-
-
 class KerbWaits:
     """The waits of one episode's agent and the prices they set (see the module docstring)."""
 
@@ -100,7 +95,7 @@ class KerbWaits:
             self.waited_s[name] = waited_s
             if waited_s >= self._priced_at_s.get(name, 0.0) + after_s:
                 self._priced_at_s[name] = waited_s
-                price = self._price(waited_s, line, region_map)
+                price = self._price(waited_s, stretch.length_m, region_map)
                 changed |= price > self.prices.get(name, 1.0)
                 self.prices[name] = max(price, self.prices.get(name, 1.0))  # learned: kept
         return changed
@@ -114,7 +109,8 @@ class KerbWaits:
             self._near_line = (region_map, ends, names)
         return names
 
-    def _price(self, waited_s: float, line_xy_m: np.ndarray, region_map: RegionMap) -> float:
-        """The factor that makes the line across cost its length plus the wait's metres."""
-        length_m = max(line_length_m(line_xy_m), region_map.semantic_map.resolution_m)
+    def _price(self, waited_s: float, line_m: float, region_map: RegionMap) -> float:
+        """The factor that makes the line across (``line_m`` long) cost its length plus the
+        wait's metres."""
+        length_m = max(line_m, region_map.semantic_map.resolution_m)
         return 1.0 + self.config.waiting_price_m_per_s * waited_s / length_m

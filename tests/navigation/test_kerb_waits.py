@@ -44,7 +44,8 @@ def _two_crosswalks() -> SemanticMap:
 
 def _waiting_at(line_xy_m, reason=VEHICLE_APPROACHING) -> CrossingDecision:
     line = np.asarray(line_xy_m, float)
-    stretch = CrossingStretch(1.0, 7.0, line, False, True, 6.0)
+    length_m = float(np.sum(np.hypot(*np.diff(line, axis=0).T)))
+    stretch = CrossingStretch(1.0, 1.0 + length_m, line, False, True, length_m)
     return CrossingDecision(True, reason, stretch)
 
 
