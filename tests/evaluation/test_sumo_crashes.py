@@ -74,20 +74,20 @@ def replay(scenario_file: str, poses_file: str, out_dir: str) -> dict:
     "scenario, trace, modes",
     [
         # keepRoute 0 off a crossing onto the walking area its own route ended on
-        ("downtown", "downtown-full-1-poses.json.gz", {0, 3, 6}),
+        ("downtown-jammed", "downtown-full-1-poses.json.gz", {0, 3, 6}),
         # keepRoute 6 mapped a road point onto a walking area and sat there 67 steps
         ("town10hd", "town10hd-random-8-poses.json.gz", {0, 3, 6}),
         # keepRoute 6 mapped a road point beside a crossing onto the crossing; the next
         # keepRoute 6 move crashed
-        ("downtown", "downtown-random-22-poses.json.gz", {0, 3, 6}),
+        ("downtown-jammed", "downtown-random-22-poses.json.gz", {0, 3, 6}),
         # keepRoute 0 along a crossing against its lane's direction, 1.5 m in from its end,
         # from the (walking area, walking area) route SUMO made for the move before: SUMO
         # mapped the point onto the walking area (the crossing's lane is now named); it
         # also crosses a junction's interior, a road lane since the internal lanes are roads
-        ("downtown", "downtown-reactive-37-poses.json.gz", {0, 3, 6}),
+        ("downtown-jammed", "downtown-reactive-37-poses.json.gz", {0, 3, 6}),
         # keepRoute 6 on a road put the person on the bicycle path beside it: SUMO stopped,
         # "could not find sidewalk on edge" (the road lane under the agent is now named)
-        ("downtown", "downtown-full-71-poses.json.gz", {0, 3, 6}),
+        ("downtown-jammed", "downtown-full-71-poses.json.gz", {0, 3, 6}),
     ],
 )
 def test_a_trace_that_crashed_libsumo_now_replays_to_its_end(scenario, trace, modes, tmp_path):
@@ -108,7 +108,7 @@ def test_a_car_brakes_for_the_agent_that_walked_out_of_a_junction_into_its_lane(
     # into it at 66.6 s without braking: SUMO had the person on 94#2_1 with the route it had
     # extended through the junction. Put on 94#2_1 from the home route, the car stops.
     result = run_in_worker(
-        replay, str(ROOT / "scenarios" / "downtown.toml"),
+        replay, str(ROOT / "scenarios" / "downtown-jammed.toml"),
         str(DATA / "downtown-full-3-poses.json.gz"), str(tmp_path), timeout_s=300,
     )
     assert result.ok, result.failure
