@@ -63,7 +63,7 @@ def test_the_shipped_demand_flows_to_the_episode_s_end(town, tmp_path):
 
 @pytest.mark.slow
 def test_a_car_a_second_jams_the_village(tmp_path):
-    # the demand of the experiments before it was measured: by 300-450 s three in four
+    # the demand of the experiments before it was measured: by 300-450 s seven in ten
     # vehicles stand and fewer than half as many leave as come
     jammed = _last_window("village-jammed", tmp_path, duration_s=450.0)
     flowing = _last_window("village", tmp_path, duration_s=450.0)
