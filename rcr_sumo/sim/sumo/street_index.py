@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from shapely import STRtree, contains_xy, prepare
+from shapely import STRtree, contains_xy, get_coordinates, prepare
 from shapely.geometry import LineString, Point
 from shapely.ops import unary_union
 
@@ -35,7 +35,7 @@ class StreetIndex:
         for polygon in geometry.crossing_polygons:
             centre = polygon.centroid
             centres.append((centre.x, centre.y))
-            radii.append(max(centre.distance(Point(p)) for p in polygon.exterior.coords))
+            radii.append(max(centre.distance(Point(p)) for p in get_coordinates(polygon)))
         self._centres = np.array(centres, dtype=float).reshape(-1, 2)
         self._radii = np.array(radii, dtype=float)
         self._last_point: tuple[float, float, int | None] | None = None
@@ -60,7 +60,7 @@ class StreetIndex:
         point = Point(x_m, y_m)
         hits = sorted(int(i) for i in self._road_tree.query(point, predicate="intersects"))
         polygons = self.geometry.road_polygons
-        depth = [-polygons[i].exterior.distance(point) for i in hits]
+        depth = [-_depth_m(polygons[i], point) for i in hits]
         return [self.geometry.road_lane_ids[hits[i]] for i in np.argsort(depth, kind="stable")]
 
     def crossing_ahead(self, pose: Pose, lookahead_m: float) -> tuple[int, float] | None:
@@ -89,3 +89,12 @@ class StreetIndex:
             if best is None or distance < best[1]:
                 best = (int(index), distance)
         return best
+
+
+def _depth_m(polygon, point: Point) -> float:
+    """How far inside the lane's polygon the point lies: its distance to the exterior of the
+    part that holds it. A flat-capped buffer of a lane that folds back on itself is a
+    MultiPolygon (village: the full method's pair 4 crashed on one at ``6d1599a``)."""
+    parts = getattr(polygon, "geoms", (polygon,))
+    return max((part.exterior.distance(point) for part in parts if part.intersects(point)),
+               default=0.0)

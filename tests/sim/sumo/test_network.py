@@ -120,3 +120,17 @@ def test_an_edge_named_like_a_lane_does_not_hide_a_junction_s_road(tmp_path):
     (turn,) = net.getEdge(":n1_0").getLanes()
     assert [lane.getID() for lane in turn.getIncoming()] == ["a_1"]  # a lane named as an edge
     assert turn.getID() in StreetGeometry.from_net(net_path).road_lane_ids
+
+
+def test_a_junction_lane_whose_polygon_falls_apart_is_still_found():
+    # two of village's internal lanes fold back on themselves, and their flat-capped buffers
+    # are MultiPolygons: the full method's pair 4 crashed asking which road lane held the
+    # agent there ("'MultiPolygon' object has no attribute 'exterior'")
+    geometry = StreetGeometry.from_net(NETS_DIR / "village" / "village.net.xml.gz")
+    index = StreetIndex(geometry)
+    lane = geometry.road_lane_ids.index(":606018725_0_0")
+    parts = geometry.road_polygons[lane].geoms
+    assert len(parts) == 3
+    for part in parts:
+        x_m, y_m = part.representative_point().coords[0]
+        assert ":606018725_0_0" in index.road_lanes_at(x_m, y_m)
