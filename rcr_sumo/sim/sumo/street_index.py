@@ -95,6 +95,9 @@ def _depth_m(polygon, point: Point) -> float:
     """How far inside the lane's polygon the point lies: its distance to the exterior of the
     part that holds it. A flat-capped buffer of a lane that folds back on itself is a
     MultiPolygon (village: the full method's pair 4 crashed on one at ``6d1599a``)."""
-    parts = getattr(polygon, "geoms", (polygon,))
-    return max((part.exterior.distance(point) for part in parts if part.intersects(point)),
-               default=0.0)
+    if polygon.geom_type == "Polygon":  # every lane but a few: no extra test per step
+        return polygon.exterior.distance(point)
+    return max(
+        (part.exterior.distance(point) for part in polygon.geoms if part.intersects(point)),
+        default=0.0,
+    )

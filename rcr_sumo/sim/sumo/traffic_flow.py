@@ -8,14 +8,13 @@ shipped scenarios' demand is chosen with this (``tools/traffic_state.py``).
 
 from __future__ import annotations
 
-import subprocess
 import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
 from rcr_sumo.errors import SimulationError
-from rcr_sumo.sumo_tools import binary
+from rcr_sumo.sumo_tools import run_program
 
 
 @dataclass(frozen=True)
@@ -82,17 +81,14 @@ def traffic_flow(
     with tempfile.TemporaryDirectory(prefix="rcr-flow-") as tmp:
         summary = Path(tmp) / "summary.xml"
         args = [
-            str(binary("sumo")),
-            "-n", str(net_path),
+            "sumo",
+            "-n", net_path,
             "-r", ",".join(str(p) for p in route_paths),
             "--end", f"{duration_s:g}",
             "--step-length", f"{step_length_s:g}",
             "--no-step-log", "true",
             "--no-warnings", "true",
-            "--summary-output", str(summary),
+            "--summary-output", summary,
         ]  # fmt: skip
-        done = subprocess.run(args, capture_output=True, text=True)
-        if done.returncode != 0:
-            last_line = (done.stderr.strip().splitlines() or ["no message"])[-1]
-            raise SimulationError(f"sumo failed on {net_path}: {last_line}")
+        run_program(args, error_type=SimulationError, what=f"stepping the traffic of {net_path}")
         return flow_windows(summary, window_s)

@@ -55,17 +55,17 @@ def _last_window(name: str, folder, duration_s: float | None = None) -> FlowWind
 
 @pytest.mark.slow
 @pytest.mark.parametrize("town", ["downtown", "village"])
-def test_the_shipped_demand_flows_to_the_episode_s_end(town, tmp_path):
-    last = _last_window(town, tmp_path)
+def test_the_shipped_demand_flows_to_the_episode_s_end(town, cache_dir):
+    last = _last_window(town, cache_dir)
     assert last.to_s == 600.0
     assert last.carried and last.halting_share < 0.7, last
 
 
 @pytest.mark.slow
-def test_a_car_a_second_jams_the_village(tmp_path):
+def test_a_car_a_second_jams_the_village(cache_dir):
     # the demand of the experiments before it was measured: by 300-450 s seven in ten
     # vehicles stand and fewer than half as many leave as come
-    jammed = _last_window("village-jammed", tmp_path, duration_s=450.0)
-    flowing = _last_window("village", tmp_path, duration_s=450.0)
+    jammed = _last_window("village-jammed", cache_dir, duration_s=450.0)
+    flowing = _last_window("village", cache_dir, duration_s=450.0)
     assert jammed.halting_share > 0.7 and jammed.arrived < 0.5 * jammed.inserted, jammed
     assert jammed.running > 4 * flowing.running
