@@ -4,6 +4,10 @@ What each piece of the net becomes (the reading the agreement tests check):
 
 - a lane that lets pedestrians walk and carries no motor traffic (sidewalks, footways,
   pedestrian streets) is **sidewalk**; so is every walking area;
+- except where such a lane lies on a road lane (an OpenStreetMap footway drawn over the
+  street it runs beside, or across it where no crossing was mapped): that ground is
+  **road**, since the vehicles on that lane drive through it and SUMO puts a person
+  standing there on the road lane (:func:`roads_over_footways`);
 - a crossing (SUMO's ``function="crossing"`` edges) is **crosswalk**;
 - any other lane (cars, buses, trams, bicycles) is **road**, and so is the area of a
   junction that road lanes enter;
@@ -47,6 +51,10 @@ PAINT_ORDER = (Label.GRASS, Label.BUILDING, Label.ROAD, Label.SIDEWALK, Label.CR
 POLYGON_LABELS = {"grass": Label.GRASS, "building": Label.BUILDING}
 
 DEFAULT_MARGIN_M = 5.0
+# How this module reads a net; part of every cache key derived from the raster (the
+# source digest), so a change of reading never serves a raster of the old one.
+# 2: footway ground over a road lane is road (roads_over_footways).
+READING_VERSION = 2
 MIN_SIDEWALK_WIDTH_M = 0.5
 
 
@@ -103,8 +111,22 @@ def read_net(net_path: Path):
         raise MapError(f"cannot read SUMO net {net_path}: {detail}") from None
 
 
-def net_elements(net) -> Iterator[MapElement]:
+def net_elements(net) -> list[MapElement]:
     """Lanes, crossings, walking areas and road junction areas of a sumolib net."""
+    return roads_over_footways(list(_net_pieces(net)), list(_vehicle_lanes(net)))
+
+
+def _vehicle_lanes(net) -> Iterator[Polygon]:
+    """Areas of the normal lanes that admit a vehicle a pedestrian must keep clear of."""
+    for edge in net.getEdges(withInternal=False):
+        for lane in edge.getLanes():
+            if lane.getPermissions() & ROAD_VEHICLE_CLASSES:
+                polygon = lane_polygon(lane.getShape(), lane.getWidth())
+                if polygon is not None:
+                    yield polygon
+
+
+def _net_pieces(net) -> Iterator[MapElement]:
     road_nodes: set[str] = set()
     for edge in net.getEdges(withInternal=True):
         function = edge.getFunction()
@@ -138,6 +160,49 @@ def net_elements(net) -> Iterator[MapElement]:
                 yield MapElement(Label.ROAD, f"junction:{node.getID()}", polygon)
 
 
+def roads_over_footways(
+    elements: list[MapElement], vehicle_lanes: list[Polygon]
+) -> list[MapElement]:
+    """Sidewalk lanes less the ground they share with ``vehicle_lanes``.
+
+    Painted sidewalk-over-road, a footway mapped on top of a carriageway would read as
+    sidewalk where cars drive (village: 43 footway lanes over motor lanes, about 1100 m2;
+    a car passed a robot standing on one in the measured runs). Only lanes of vehicles a
+    pedestrian must keep clear of (:data:`ROAD_VEHICLE_CLASSES`) take ground from a
+    footway: a cycleway drawn beside or over one is a pedestrian's neighbour, as in the
+    SUMO bridge. Junction areas are left alone: walking areas and sidewalks meet them at
+    the kerb by design and cover their corners.
+    """
+    if not vehicle_lanes:
+        return elements
+    tree = shapely.STRtree(vehicle_lanes)
+    result = []
+    for element in elements:
+        if element.label is Label.SIDEWALK and element.segment_key.startswith("street:"):
+            overlapping = tree.query(element.geometry, predicate="intersects")
+            if len(overlapping):
+                shared = shapely.union_all([vehicle_lanes[i] for i in overlapping])
+                rest = _polygonal(element.geometry.difference(shared))
+                if rest is None:
+                    continue  # the whole footway lies on the road
+                element = MapElement(element.label, element.segment_key, rest)
+        result.append(element)
+    return result
+
+
+def _polygonal(geometry) -> Polygon | MultiPolygon | None:
+    """The areal part of a shapely result (differences may leave lines and points)."""
+    parts = [
+        g
+        for g in getattr(geometry, "geoms", [geometry])
+        if g.geom_type in ("Polygon", "MultiPolygon")
+    ]
+    if not parts:
+        return None
+    polygon = shapely.union_all(parts)
+    return None if polygon.is_empty or polygon.area <= 0 else polygon
+
+
 def polygon_elements(poly_path: Path | None) -> Iterator[MapElement]:
     """Grass and building polygons of a SUMO polygon file; other types are ignored."""
     if poly_path is None:
@@ -164,18 +229,9 @@ def _valid_polygon(shape) -> Polygon | MultiPolygon | None:
     if len(points) < 3:
         return None
     polygon = Polygon(points)
-    if not polygon.is_valid:
-        polygon = shapely.make_valid(polygon)
-        polygon = shapely.union_all(
-            [
-                g
-                for g in getattr(polygon, "geoms", [polygon])
-                if g.geom_type in ("Polygon", "MultiPolygon")
-            ]
-        )
-    if polygon.is_empty or polygon.area <= 0:
-        return None
-    return polygon
+    if polygon.is_valid:
+        return None if polygon.is_empty or polygon.area <= 0 else polygon
+    return _polygonal(shapely.make_valid(polygon))
 
 
 # --- the grid ----------------------------------------------------------------------------
@@ -348,8 +404,9 @@ def rasterise_net(
 
 
 def source_digest(net_files: NetFiles) -> str:
-    """A digest of the net and polygon files: a cached raster is valid while it matches."""
-    digest = hashlib.sha256()
+    """A digest of the net and polygon files and of how they are read (READING_VERSION):
+    a cached raster is valid while it matches."""
+    digest = hashlib.sha256(f"reading {READING_VERSION}\n".encode())
     for path in (net_files.net_path, net_files.poly_path):
         if path is not None and Path(path).is_file():
             digest.update(Path(path).read_bytes())

@@ -22,9 +22,11 @@ from rcr_sumo.maps.rasterise import (
     rasterise_elements,
     rasterise_net,
     read_net,
+    roads_over_footways,
     source_digest,
 )
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.maps.vehicle_classes import ROAD_VEHICLE_CLASSES
 from tests.conftest import SHIPPED_NETS, shipped_net_files
 
 # --- the scanline fill against shapely ----------------------------------------------------
@@ -124,6 +126,37 @@ def test_later_labels_win_where_elements_overlap():
     assert names[semantic.segments[semantic.cell_of(0.1, 15.1)]] == "poly:g"
 
 
+def test_a_footway_on_a_road_lane_keeps_only_the_ground_off_the_road():
+    car_lane = LineString([(-20, 0), (20, 0)]).buffer(1.6, cap_style="flat")
+    beside = LineString([(-20, 1.0), (20, 1.0)]).buffer(1.0, cap_style="flat")  # half on it
+    across = LineString([(5, -10), (5, 10)]).buffer(1.0, cap_style="flat")  # no crossing
+    on_top = LineString([(-10, 0.2), (0, 0.2)]).buffer(0.5, cap_style="flat")
+    far = LineString([(-20, 8), (20, 8)]).buffer(1.0, cap_style="flat")
+    walking_area = MapElement(Label.SIDEWALK, "walkingarea:w", Point(-15, 0).buffer(2))
+    road = MapElement(Label.ROAD, "street:a|b", car_lane)
+    footways = [
+        MapElement(Label.SIDEWALK, f"street:{k}", g)
+        for k, g in [("beside", beside), ("across", across), ("on_top", on_top), ("far", far)]
+    ]
+    elements = roads_over_footways([road, walking_area, *footways], [car_lane])
+    keys = [e.segment_key for e in elements]
+    assert "street:on_top" not in keys  # entirely on the road: no sidewalk left
+    kept = {e.segment_key: e.geometry for e in elements}
+    assert kept["street:far"].equals(far)
+    assert kept["walkingarea:w"].equals(walking_area.geometry)  # walking areas untouched
+    assert kept["street:beside"].area == pytest.approx(
+        beside.area - beside.intersection(car_lane).area
+    )
+    assert kept["street:beside"].intersection(car_lane).area < 1e-9
+    semantic = rasterise_elements(elements, 0.25, bounds_m=(-25, -12, 25, 12))
+    assert semantic.label_at(0.1, 1.45) == Label.ROAD  # the footway's half on the lane
+    assert semantic.label_at(0.1, 1.85) == Label.SIDEWALK  # and its half off it
+    assert semantic.label_at(5.1, 0.1) == Label.ROAD  # a footway across: the road goes on
+    assert semantic.label_at(5.1, 5.1) == Label.SIDEWALK
+    assert semantic.label_at(-5.1, 0.1) == Label.ROAD
+    assert semantic.label_at(-15.1, 0.1) == Label.SIDEWALK  # a walking area wins as before
+
+
 def test_nothing_to_rasterise_is_an_error():
     with pytest.raises(MapError, match="nothing to rasterise"):
         rasterise_elements([], 0.5)
@@ -174,6 +207,43 @@ def test_labels_agree_with_exact_geometry(name):
     # Not an empty agreement: the map has the pedestrian classes the town should have.
     sampled = set(exact[away].tolist())
     assert {int(Label.SIDEWALK), int(Label.ROAD)} <= sampled
+
+
+def _lane_area(lane):
+    width_m = lane.getWidth()
+    return LineString([p[:2] for p in lane.getShape()]).buffer(width_m / 2, cap_style="flat")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["village", "downtown", "heidelberg"])
+def test_footway_ground_on_a_motor_lane_is_road(name):
+    """Points well inside both a pedestrian-only lane and a lane cars use read road."""
+    net_files = shipped_net_files(name)
+    semantic = cached_semantic_map(net_files, 0.5, cache_dir=None)
+    net = read_net(net_files.net_path)
+    footways, vehicle_lanes = [], []
+    for edge in net.getEdges(withInternal=False):
+        for lane in edge.getLanes():
+            if lane.getPermissions() & ROAD_VEHICLE_CLASSES:
+                vehicle_lanes.append(_lane_area(lane))
+            elif lane.getPermissions() == {"pedestrian"}:
+                footways.append(_lane_area(lane))
+    tree = shapely.STRtree(vehicle_lanes)
+    walk_index, lane_index = tree.query(footways, predicate="intersects")
+    shared = shapely.intersection(
+        np.array(footways)[walk_index], np.array(vehicle_lanes)[lane_index]
+    )
+    inside = shapely.buffer(shared[shapely.area(shared) > 2.0], -0.5)
+    inside = inside[~shapely.is_empty(inside)]
+    assert len(inside) >= 3, f"{name} has footways mapped over its streets"
+    points = [g.representative_point() for g in inside]
+    x, y = shapely.get_x(points), shapely.get_y(points)
+    labels = semantic.label_at(x, y)
+    names = np.array(semantic.metadata["segment_ids"])[semantic.segments[semantic.cell_of(x, y)]]
+    # a crossing or walking area painted there still wins; a footway lane never
+    on_footway = (labels == Label.SIDEWALK) & ~np.char.startswith(names, "walkingarea:")
+    assert not np.any(on_footway), names[on_footway]
+    assert np.mean(labels == Label.ROAD) >= 0.9
 
 
 @pytest.mark.slow
