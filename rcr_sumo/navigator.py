@@ -135,7 +135,7 @@ class StepReport:
     region: str | None
     reason: str = ""
     waiting: str = ""  # why the agent holds at the kerb ("red signal", ...); "" when not
-    escape: str = ""  # on the crossing: "hurry" or "step back" from a vehicle; "" when not
+    escape: str = ""  # on the crossing: "hurry", "step back" or "hold" for a vehicle; "" when not
 
 
 @dataclass(frozen=True)

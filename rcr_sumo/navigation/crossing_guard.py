@@ -24,6 +24,7 @@ from rcr_sumo.planning.crossing import (
     stopping_distance_m,
 )
 from rcr_sumo.planning.crossing_watch import (
+    HOLD,
     HURRY,
     STEP_BACK,
     CrossingEscape,
@@ -138,7 +139,8 @@ class CrossingGuard:
     def _watched(self, samples, agent_s, state, stretch, vehicles, routes_for, path_xy):
         """(path, brake?) on the way over: the path on, or (a vehicle that would reach the
         line before the agent is across, and stepping back clears sooner) the path back to
-        the kerb the agent came from."""
+        the kerb the agent came from, or (neither clears, and where it stops is out of every
+        vehicle's way) a stop where it is."""
         if not (self.config.watch_on_crossing and stretch.on_crossing and vehicles):
             return path_xy, False
         back_m = entered_m(samples, agent_s, self._agent_map.label_at, self.config)
@@ -154,6 +156,8 @@ class CrossingGuard:
             self.config,
             self.dwa,
         )
+        if self.escape is not None and self.escape.move == HOLD:
+            return path_xy, True
         if self.escape is None or self.escape.move != STEP_BACK:
             return path_xy, False
         return samples.between(self.escape.back_to_s_m, agent_s)[::-1].copy(), False

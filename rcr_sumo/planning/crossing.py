@@ -116,6 +116,10 @@ class CrossingConfig:
     vehicles_yield: bool = True
     yield_reaction_s: float = 0.5  # (see vehicles_yield)
     yield_margin_m: float = 2.0  # (see vehicles_yield)
+    # On a road a vehicle sees the agent only once it stands in the vehicle's own lane:
+    # this close to the lane's centre line (half SUMO's default 3.2 m lane; wider lanes
+    # see it sooner, so this errs on the side of late).
+    lane_half_width_m: float = 1.6
     prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
     # On the crossing, keep watching: a vehicle that may reach the line ahead before the
     # agent is across (at the reckoned pace) makes it hurry on or step back, whichever
@@ -164,6 +168,7 @@ class CrossingConfig:
             "held_clearance_m",
             "yield_reaction_s",
             "yield_margin_m",
+            "lane_half_width_m",
             "moving_vehicle_mps",
             "moving_vehicle_margin_m",
             "hurry_weight_speed",
@@ -455,12 +460,21 @@ def _time_to_reach_s(
     config: CrossingConfig,
 ) -> float:
     """When the vehicle sees the agent, at the reckoned pace from ``seen_from_m`` before
-    the line: as it reaches the line's point nearest the vehicle's contact point on the
-    crosswalk part, as it steps onto the road part beyond."""
+    the line: on the crosswalk part, as the agent reaches the line's point nearest the
+    vehicle's contact point (within its width); on the road part beyond, as it steps into
+    the vehicle's lane (within ``lane_half_width_m`` of its path, and not before the road
+    begins). SUMO's vehicles see a person on their own lane only: on town10hd (reactive 90
+    at ``04c1889``) a car in the next lane drove on at 14.6 m/s while the agent crossed the
+    lane beside it and braked once the agent stepped into its lane, 13 m ahead, too late."""
     path = PathSamples.of(route.path_xy_m, config.sample_step_m)
     line = PathSamples.of(line_xy_m, config.sample_step_m)
     along_m = line.locate(path.point_at(contact_m)) if len(line_xy_m) > 1 else 0.0
-    return (seen_from_m + min(along_m, crosswalk_m)) / config.walk_speed_mps
+    if along_m <= crosswalk_m:
+        return (seen_from_m + along_m) / config.walk_speed_mps
+    in_lane = distance_to_polyline(line.xy_m, path.path_xy_m) <= config.lane_half_width_m
+    in_lane &= line.s_m >= crosswalk_m
+    lane_m = float(line.s_m[np.argmax(in_lane)]) if in_lane.any() else along_m
+    return (seen_from_m + max(crosswalk_m, min(lane_m, along_m))) / config.walk_speed_mps
 
 
 def straight_line_conflict(

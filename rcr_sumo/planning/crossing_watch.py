@@ -21,6 +21,7 @@ from rcr_sumo.planning.crossing import (
     CrossingStretch,
     LabelLookup,
     PathSamples,
+    stopping_distance_m,
     vehicle_conflict,
 )
 from rcr_sumo.planning.dwa import DwaConfig
@@ -29,6 +30,7 @@ from rcr_sumo.sim.interface import MovingObstacle, VehicleRoute
 
 HURRY = "hurry"
 STEP_BACK = "step back"
+HOLD = "hold"
 
 
 @dataclass(frozen=True)
@@ -36,7 +38,8 @@ class CrossingEscape:
     """What the agent on a crossing does about a vehicle that may reach its line before it
     has cleared it at the reckoned pace: ``move`` is HURRY (on to the far side at top
     speed) or STEP_BACK (back to the kerb it came from), whichever clears sooner with no
-    vehicle in the way (the sooner, if neither is free). ``back_to_s_m``: the path's arc
+    vehicle in the way; if neither is free, HOLD (stop where braking now ends) when no
+    vehicle comes there, else the sooner of the two. ``back_to_s_m``: the path's arc
     length to walk back to (STEP_BACK)."""
 
     move: str
@@ -147,6 +150,10 @@ def watch_crossing(
             line, vehicles, horizon_s, config, routes, seen_from, crosswalk_m, 0.0
         )
 
+    def threat_to(spot: np.ndarray):
+        # the agent stands at the spot from now until it could have crossed
+        return vehicle_conflict(spot, vehicles, pace_s, config, routes, seen_from, math.inf)
+
     first = threat(ahead_line, pace_s, stretch.crosswalk_m)
     if first is None:
         return None
@@ -155,6 +162,19 @@ def watch_crossing(
     if can_step_back:
         back_threat = threat(samples.between(back_to_s, agent_s_m)[::-1], back_s, math.inf)
         options.append((back_threat is not None, back_s, STEP_BACK, back_threat or first))
-    _, clear_s, move, vehicle = min(options, key=lambda option: option[:2])
+    threatened, clear_s, move, vehicle = min(options, key=lambda option: option[:2])
+    if threatened and _hold_is_clear(samples, agent_s_m, agent_speed_mps, threat_to, config, dwa):
+        return CrossingEscape(HOLD, vehicle.obstacle_id, math.inf)
     back_to = back_to_s if move == STEP_BACK else 0.0
     return CrossingEscape(move, vehicle.obstacle_id, clear_s, back_to)
+
+
+def _hold_is_clear(samples, agent_s_m, speed_mps, threat_to, config, dwa) -> bool:
+    """Whether stopping now, where braking ends, keeps the agent out of every vehicle's way
+    while it could otherwise have crossed. Walking on into a car that cannot stop is worse
+    than standing short of its path: town10hd reactive 66 at ``04c1889`` hurried towards
+    the far lane's car (no kerb was near enough to step back to), the DWA braked at the
+    last moment and stood 0.3 m from the car's side as it passed."""
+    stop_s_m = agent_s_m + stopping_distance_m(speed_mps, dwa)
+    spot = samples.between(agent_s_m, stop_s_m + config.sample_step_m)
+    return threat_to(spot) is None

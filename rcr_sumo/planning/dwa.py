@@ -345,7 +345,15 @@ def score_samples(
         clearance = np.full(len(speeds), np.inf)
     admissible = clearance > config.safety_margin_m
     if corridor is not None:
-        admissible, inflation = _corridor_terms(all_x, all_y, config.steps, corridor, admissible)
+        # A robot standing outside its corridor (the plan changed under it and snapped its
+        # start to the nearest free cell) cannot brake to a stop inside it whatever it
+        # does: then every sample may be used, and the cost of each point outside steers it
+        # back in. Otherwise it stood there for the rest of the episode (town10hd reactive
+        # 79 at 04c1889: 0.95 m from its path's start, 290 s).
+        inside_now = not bool(corridor.blocked_at(state.x_m, state.y_m))
+        admissible, inflation = _corridor_terms(
+            all_x, all_y, config.steps, corridor, admissible, inside_now
+        )
     else:
         inflation = np.zeros(len(speeds))
     if not admissible.any():
@@ -376,10 +384,13 @@ def score_samples(
     return ScoredSamples(speed_axis, yaw_rate_axis, x, y, admissible, score)
 
 
-def _corridor_terms(all_x, all_y, steps: int, corridor: Corridor, admissible: np.ndarray):
+def _corridor_terms(
+    all_x, all_y, steps: int, corridor: Corridor, admissible: np.ndarray, inside_now: bool
+):
     """The corridor's say: the admissible samples (after this step the robot can still brake
     to a stop inside the corridor, Fox et al., along exactly the profile the fallback brake
-    uses; those whose rollout stays inside preferred) and each rollout's inflation cost.
+    uses; those whose rollout stays inside preferred; with the robot outside it now
+    (``inside_now`` false), every sample) and each rollout's inflation cost.
     ``all_x``, ``all_y``: (steps, samples), the rollouts' ``steps`` first, then the braking
     runs', looked up in the corridor in one go."""
     row, col, on_window = corridor.window_cells(all_x, all_y)
@@ -387,7 +398,8 @@ def _corridor_terms(all_x, all_y, steps: int, corridor: Corridor, admissible: np
     # index array six times faster than with two (the window is clipped into range)
     cell = row * corridor.allowed.shape[1] + col
     allowed = on_window & _flat(corridor.allowed).take(cell)
-    admissible = admissible & allowed[steps:].all(axis=0)
+    if inside_now:
+        admissible = admissible & allowed[steps:].all(axis=0)
     outside = ~allowed[:steps]
     # Rollouts that stay inside the corridor are preferred; the others are only used when
     # there is no such rollout (a tight corner), and cost for every point outside.

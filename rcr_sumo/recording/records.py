@@ -44,7 +44,8 @@ class StepRecord(NamedTuple):
     label: str  # the ground class under the agent (``sidewalk``, ``road``...)
     nearest_vehicle_m: float | None = None  # clearance to the nearest vehicle; None: none
     waiting: str = ""  # why the agent holds at the kerb ("red signal", ...), "" if it does not
-    # on a crossing with a vehicle coming that may not stop: "hurry" or "step back"; "" if not
+    # on a crossing with a vehicle coming that may not stop: "hurry", "step back" or "hold"
+    # (stopped out of its way); "" if not
     escape: str = ""
     to_goal_m: float | None = None  # straight-line distance from the agent to the goal
 

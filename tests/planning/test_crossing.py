@@ -22,7 +22,7 @@ from rcr_sumo.planning.crossing import (
     stopping_distance_m,
     vehicle_conflict,
 )
-from rcr_sumo.planning.crossing_watch import HURRY, STEP_BACK, entered_m, watch_crossing
+from rcr_sumo.planning.crossing_watch import HOLD, HURRY, STEP_BACK, entered_m, watch_crossing
 from rcr_sumo.planning.dwa import DwaConfig, RobotState, brake_command, remaining_path
 from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, Pose, VehicleRoute
 from rcr_sumo.sim.kinematic import ScriptedSignal
@@ -273,14 +273,28 @@ def test_just_onto_the_crosswalk_before_a_car_that_cannot_stop_the_agent_steps_b
         np.array([[29.0, 19.0], [29.0, 17.75], [30.0, 17.75], [30.0, 26.0]]),
     ],
 )
-def test_with_no_kerb_to_step_back_to_on_its_path_the_agent_hurries_on(path):
+def test_with_no_kerb_to_step_back_to_on_its_path_the_agent_never_steps_back(path):
     # the car that makes an agent 0.5 m in step back to the sidewalk above; with no
     # sidewalk behind on the path (village reactive 66 and 90 at 5a40653: "stepped back"
-    # to its own spot, or to a road point behind it, and stood in the lane) it goes on
+    # to its own spot, or to a road point behind it, and stood in the lane) it does not:
+    # hurrying would not clear the far lane before the car, and where it stops is out of
+    # the car's way, so it holds there
     samples = PathSamples.of(path, CONFIG.sample_step_m)
     assert entered_m(samples, samples.locate((30.0, 18.5)), TOWN.label_at, CONFIG) == math.inf
     escape = _watch(18.5, _westbound(40.0, 14.0), path=path)
-    assert escape is not None and escape.move == HURRY and escape.vehicle_id == "west"
+    assert escape is not None and escape.move == HOLD and escape.vehicle_id == "west"
+
+
+def test_the_agent_holds_only_where_no_vehicle_comes():
+    # 1 m in, no stepping back: the far lane's car reaches the line before the agent is
+    # across; it stops 0.5 m on, 2.5 m from that car's lane centre, out of its way
+    no_back = replace(CONFIG, max_step_back_m=0.2)
+    assert _watch(19.0, _westbound(40.0, 14.0), config=no_back).move == HOLD
+    # in the car's own lane there is no holding: on it hurries
+    assert _watch(21.5, _westbound(40.0, 14.0)).move == HURRY
+    # nor in the lane of a car that will not stop for it (the near lane's, 15 m off)
+    hurried = _watch(19.0, _eastbound(15.0, 10.0, decel_mps2=0.5), config=no_back)
+    assert hurried is not None and hurried.move == HURRY
 
 
 def test_near_the_far_side_the_agent_hurries_on():
@@ -336,6 +350,7 @@ def test_far_into_the_crossing_the_agent_never_turns_back():
     # 3.5 m in, past max_step_back_m: the same car as above makes it hurry, not step back
     escape = _watch(21.5, _westbound(40.0, 14.0))
     assert escape is not None and escape.move == HURRY
-    # just on (0.5 m), where it stepped back above, but allowed back only 0.2 m: on it goes
+    # just on (0.5 m), where it stepped back above, but allowed back only 0.2 m: it does
+    # not turn back (it holds short of the far lane, see above)
     no_back = replace(CONFIG, max_step_back_m=0.2)
-    assert _watch(18.5, _westbound(40.0, 14.0), config=no_back).move == HURRY
+    assert _watch(18.5, _westbound(40.0, 14.0), config=no_back).move == HOLD

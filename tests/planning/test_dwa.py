@@ -136,6 +136,31 @@ def test_obstacles_in_a_corridor_are_never_hit():
     assert set(world.visited_labels) == {Label.SIDEWALK}
 
 
+def test_a_robot_standing_outside_its_corridor_walks_back_into_it():
+    # a sidewalk (y 2.5-7.5) beside a lawn its plan does not use; the robot stands stopped
+    # 0.2 m onto the lawn (the plan changed under it), facing away from its path: no
+    # braking run can end inside the corridor, yet it must not stand there for ever
+    labels = np.full((20, 120), Label.GRASS, np.uint8)
+    labels[5:15, :] = Label.SIDEWALK
+    smap = SemanticMap(labels, 0.5, (0.0, 0.0))
+    corridor = _corridor_of(smap)
+    world = KinematicWorld(smap, Pose(10.0, 2.3, -math.pi / 2), [])
+    assert corridor.blocked_at(10.0, 2.3)
+    path = np.array([[10.0, 4.0], [40.0, 5.0]])
+    for _ in range(300):
+        pose = world.agent_pose()
+        state = RobotState(
+            pose.x_m, pose.y_m, pose.yaw_rad, world.agent_speed_mps(), world.agent_yaw_rate_radps()
+        )
+        command = dwa_control(state, path, corridor, [], CONFIG)
+        _check_limits(state, command.speed_mps, command.yaw_rate_radps)
+        world.apply_command(command.speed_mps, command.yaw_rate_radps)
+        world.step()
+    pose = world.agent_pose()
+    assert not corridor.blocked_at(pose.x_m, pose.y_m)
+    assert pose.x_m > 20.0  # on its way along the path, 30 s on
+
+
 def test_no_admissible_motion_means_braking_within_limits():
     state = RobotState(20.0, 20.0, 0.0, 1.0, 0.5)
     wall = [

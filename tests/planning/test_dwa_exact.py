@@ -44,7 +44,8 @@ def _reference_scores(state, path_xy_m, corridor, obstacles, config):
     admissible = clearance > config.safety_margin_m
     if corridor is not None:
         bx, by = predict_braking(state, speeds, yaw_rates, config)
-        admissible &= ~corridor.blocked_at(bx, by).any(axis=1)
+        if not corridor.blocked_at(state.x_m, state.y_m):  # standing outside: all may
+            admissible &= ~corridor.blocked_at(bx, by).any(axis=1)
         outside = corridor.blocked_at(x, y)
         inside = admissible & ~outside.any(axis=1)
         if inside.any():

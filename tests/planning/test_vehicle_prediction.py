@@ -185,6 +185,25 @@ def test_on_a_road_a_vehicle_sees_the_agent_from_the_road_s_first_cell():
     assert vehicle_conflict(line, [car], 40.0, CONFIG, routes, 1.0) is car
 
 
+def test_on_a_road_a_vehicle_in_the_far_lane_sees_the_agent_only_in_its_lane():
+    # the agent walks LINE north across a road (y 18-24, no crosswalk); a car drives west
+    # at 10 m/s in the far lane (y = 22.5), its front 40 m east of the line
+    route = _route([(70.0, 22.5), (-40.0, 22.5)], 10.0, max_speed_mps=10.0)
+    car = _car_box(72.5, 22.5, math.pi, 10.0)
+    routes = {"car": route}
+    # seen once the agent is within half a lane of its path (y = 20.9: 1 m + 2.9 m, 3.9 s,
+    # 39 m of its way), it cannot stop before the line
+    assert vehicle_conflict(LINE, [car], 12.0, CONFIG, routes, 1.0, crosswalk_m=0.0) is car
+    # a car in the near lane (y = 19.5) sees the agent from its first step onto the road
+    near_lane = {"car": _route([(70.0, 19.5), (-40.0, 19.5)], 10.0, max_speed_mps=10.0)}
+    near_car = _car_box(72.5, 19.5, math.pi, 10.0)
+    assert vehicle_conflict(LINE, [near_car], 12.0, CONFIG, near_lane, 1.0, 0.0) is None
+    # were every lane's vehicles to see the agent from the kerb (the old reading), the far
+    # lane's car would have been taken to stop in time
+    wide = CrossingConfig(lane_half_width_m=10.0)
+    assert vehicle_conflict(LINE, [car], 12.0, wide, routes, 1.0, crosswalk_m=0.0) is None
+
+
 # --- what the DWA sees: the body carried along the route -------------------------------
 def test_body_points_follow_the_route_through_the_turn_and_the_body_axis_before_it():
     route = _route([(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)], speed_mps=5.0)
