@@ -57,11 +57,25 @@ class VehicleTrails:
         self._trails: dict[str, list[tuple[float, float]]] = {}  # newest last
         self._kept_m: dict[str, float] = {}  # the length each trail was last trimmed to
 
-    def update(self, fronts: dict[str, tuple[float, float]], keep_m: dict[str, float]) -> None:
-        """Record this step's fronts; forget vehicles not seen now; keep ``keep_m`` of each."""
+    def update(
+        self,
+        fronts: dict[str, tuple[float, float]],
+        keep_m: dict[str, float],
+        angles_deg: dict[str, float] | None = None,
+    ) -> None:
+        """Record this step's fronts; forget vehicles not seen now; keep ``keep_m`` of each.
+
+        With ``angles_deg`` (SUMO's angles now), a vehicle seen for the first time starts
+        its trail ``keep_m`` straight back along its angle: its body lies there before it
+        moves, so turning in its first metres does not swing its rear sideways. Without it
+        a car SUMO inserted at a lane's start beside a junction and that turned at once had
+        its box laid along its new angle, across the agent 3 m behind it (village reactive
+        15 at ``d01f041``, counted a collision)."""
         trails = {}
         for vid, front in fronts.items():
-            trail = self._trails.get(vid, [])
+            trail = self._trails.get(vid)
+            if trail is None:
+                trail = [] if angles_deg is None else [_behind(front, angles_deg[vid], keep_m[vid])]
             if not trail or math.dist(trail[-1], front) >= self._spacing_m:
                 trail.append(front)
                 _trim(trail, keep_m[vid])
@@ -86,6 +100,12 @@ class VehicleTrails:
                 )
             walked_m, previous = walked_m + step_m, point
         return None
+
+
+def _behind(front: tuple[float, float], angle_deg: float, distance_m: float) -> tuple[float, float]:
+    """The point ``distance_m`` straight back from ``front`` against SUMO's angle."""
+    yaw = yaw_from_sumo_angle(angle_deg)
+    return (front[0] - distance_m * math.cos(yaw), front[1] - distance_m * math.sin(yaw))
 
 
 def _trim(trail: list[tuple[float, float]], keep_m: float) -> None:

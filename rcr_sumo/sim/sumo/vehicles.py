@@ -60,6 +60,7 @@ class Vehicles:
             trails.update(
                 {vid: v[position] for vid, v in results.items()},
                 {vid: v[length] for vid, v in results.items()},
+                {vid: v[angle] for vid, v in results.items()},
             )
             self._around = [
                 vehicle_obstacle(

@@ -54,3 +54,21 @@ def test_a_turning_cars_rear_follows_its_path_not_its_angle():
     assert trails.rear("car", front, 40.0) is None
     trails.update({}, {})
     assert trails.rear("car", front, 4.0) is None
+
+
+def test_a_car_first_seen_has_its_body_straight_back_and_keeps_it_there_as_it_turns():
+    # SUMO inserts a car at a lane's start heading east (angle 90), its front at (0, 0);
+    # in its first metre it turns north (angle 0) onto a junction's lane
+    trails = VehicleTrails(spacing_m=0.1)
+    trails.update({"car": (0.0, 0.0)}, {"car": 5.0}, {"car": 90.0})
+    assert trails.rear("car", (0.0, 0.0), 5.0) == pytest.approx((-5.0, 0.0))
+    turn = [(0.3, 0.1), (0.6, 0.35), (0.8, 0.7), (0.9, 1.1)]
+    for front in turn:
+        trails.update({"car": front}, {"car": 5.0}, {"car": 0.0})
+    front = turn[-1]
+    rear = trails.rear("car", front, 5.0)
+    walked_m = sum(math.dist(a, b) for a, b in zip([(0.0, 0.0), *turn[:-1]], turn, strict=True))
+    assert rear == pytest.approx((-(5.0 - walked_m), 0.0), abs=1e-6)  # still on y = 0
+    # along SUMO's angle now (north) the rear would be 5 m south of the front, sideways
+    # across whatever stands there
+    assert vehicle_obstacle("car", front, 0.0, 3.0, 5.0, 1.8).y_m == pytest.approx(1.1 - 2.5)
