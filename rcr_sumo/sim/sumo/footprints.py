@@ -70,12 +70,19 @@ class VehicleTrails:
         moves, so turning in its first metres does not swing its rear sideways. Without it
         a car SUMO inserted at a lane's start beside a junction and that turned at once had
         its box laid along its new angle, across the agent 3 m behind it (village reactive
-        15 at ``d01f041``, counted a collision)."""
+        15 at ``d01f041``, counted a collision). So does a vehicle whose front jumped
+        sideways (SUMO changes lanes in one step): a trail across the jump put a car that
+        had just changed lanes and stopped diagonally over the crosswalk in front of it
+        (downtown reactive 92 at ``b7f4ff2``, counted a collision 1.2 m ahead of its bumper)."""
         trails = {}
         for vid, front in fronts.items():
             trail = self._trails.get(vid)
-            if trail is None:
-                trail = [] if angles_deg is None else [_behind(front, angles_deg[vid], keep_m[vid])]
+            if angles_deg is not None and (
+                trail is None or _jumped(trail[-1], front, angles_deg[vid])
+            ):
+                trail = [_behind(front, angles_deg[vid], keep_m[vid])]
+            elif trail is None:
+                trail = []
             if not trail or math.dist(trail[-1], front) >= self._spacing_m:
                 trail.append(front)
                 _trim(trail, keep_m[vid])
@@ -100,6 +107,21 @@ class VehicleTrails:
                 )
             walked_m, previous = walked_m + step_m, point
         return None
+
+
+# A front that moved this far since the trail's last point, in a direction this far off its
+# heading, jumped (a lane change) rather than drove there: its trail starts again.
+JUMP_M = 1.0
+JUMP_ANGLE_DEG = 45.0
+
+
+def _jumped(last: tuple[float, float], front: tuple[float, float], angle_deg: float) -> bool:
+    moved_m = math.dist(last, front)
+    if moved_m <= JUMP_M:
+        return False
+    direction = math.atan2(front[1] - last[1], front[0] - last[0])
+    off_rad = abs(math.remainder(direction - yaw_from_sumo_angle(angle_deg), math.tau))
+    return off_rad > math.radians(JUMP_ANGLE_DEG)
 
 
 def _behind(front: tuple[float, float], angle_deg: float, distance_m: float) -> tuple[float, float]:

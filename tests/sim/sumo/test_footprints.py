@@ -72,3 +72,21 @@ def test_a_car_first_seen_has_its_body_straight_back_and_keeps_it_there_as_it_tu
     # along SUMO's angle now (north) the rear would be 5 m south of the front, sideways
     # across whatever stands there
     assert vehicle_obstacle("car", front, 0.0, 3.0, 5.0, 1.8).y_m == pytest.approx(1.1 - 2.5)
+
+
+def test_a_lane_change_jump_restarts_the_trail_straight_back_from_the_new_lane():
+    # driving west along y = 0 (angle 270), then SUMO moves it one lane over (y = 3.2)
+    # in one step, 0.5 m on, and it stops there
+    trails = VehicleTrails(spacing_m=0.1)
+    for x in np.arange(20.0, 10.0, -0.5):
+        trails.update({"car": (float(x), 0.0)}, {"car": 5.0}, {"car": 270.0})
+    trails.update({"car": (9.5, 3.2)}, {"car": 5.0}, {"car": 270.0})
+    assert trails.rear("car", (9.5, 3.2), 5.0) == pytest.approx((14.5, 3.2))  # in its lane
+    # a tight turn is no jump: 0.25 m steps round a 2 m radius keep the trail
+    turning = VehicleTrails(spacing_m=0.1)
+    for a in np.linspace(0.0, math.pi / 2, 13):
+        front = (2 * math.sin(a), 2 - 2 * math.cos(a))  # east, then turning north
+        angle = 90.0 - math.degrees(a)  # SUMO's angle along the curve
+        turning.update({"car": front}, {"car": 5.0}, {"car": angle})
+    rear = turning.rear("car", front, 5.0)
+    assert rear[0] < 0.0 and rear[1] == pytest.approx(0.0, abs=1e-6)  # back on y = 0
