@@ -181,3 +181,64 @@ def test_stepping_in_front_of_a_car_is_reported_as_a_collision(cache_dir, tmp_pa
         assert world.agent_pose().x_m == pytest.approx(101.6)
     assert any(r.collision for r in reports)
     assert any(r.near_miss for r in reports)
+
+
+def _one_car_past(cache_dir, tmp_path, net, edges, lane_index, agent):
+    """(min speed after 5 s, min clearance, the agent's SUMO lane) of one car driving
+    ``edges`` from lane ``lane_index`` while the agent stands at ``agent``."""
+    routes = tmp_path / "one.rou.xml"
+    routes.write_text(
+        f'<routes><vType id="car" vClass="passenger"/><route id="r" edges="{edges}"/>'
+        f'<vehicle id="car0" type="car" route="r" depart="1" departLane="{lane_index}" '
+        'departSpeed="max"/></routes>'
+    )
+    min_speed, min_gap = math.inf, math.inf
+    with sumo_world(TrafficFiles(route_paths=(routes,)), agent, cache_dir, net=net) as world:
+        for _ in range(300):
+            world.apply_command(0.0, 0.0)
+            world.step()
+            cars = world.nearby_obstacles(60.0)
+            if cars and world.time_s > 5.0:
+                min_speed = min(min_speed, cars[0].speed_mps)
+            min_gap = min(min_gap, world.safety_report().min_clearance_m)
+        lane = world.sumo_agent_lane()
+    return min_speed, min_gap, lane
+
+
+TOWN10HD_NET = NETS_DIR / "town10hd" / "town10hd.net.xml.gz"
+
+
+def test_a_car_stops_for_the_agent_on_a_crossing_where_pedestrians_have_no_priority(
+    cache_dir, tmp_path
+):
+    # town10hd's :895_c2 over road -14: its walking areas lead onto it with state "m"
+    # (pedestrians yield); SUMO's car still stops for a person standing in its path there
+    # (the crossing guard's hold relies on it: rcr_sumo/planning/crossing_watch.py)
+    net = sumolib.net.readNet(str(TOWN10HD_NET), withInternal=True)
+    into = [c for c in net.getEdge(":895_w0").getOutgoing() if c.getID() == ":895_c2"]
+    assert into and net.getEdge(":895_w0").getConnections(into[0])[0].getState() == "m"
+    min_speed, gap, lane = _one_car_past(
+        cache_dir, tmp_path, TOWN10HD_NET, "-13 -14", 4, Pose(64.2, 82.3, 0.0)
+    )
+    assert lane == ":895_c2_0"
+    assert min_speed < 0.1 and gap > 2.0, (min_speed, gap)
+
+
+def test_a_car_one_lane_over_drives_on_past_the_agent(cache_dir, tmp_path):
+    # a two-lane road; the agent stands in lane 1, 0.4 m from lane 0's edge, and the car in
+    # lane 0 passes it without slowing (SUMO's vehicles see a person on their own lanes
+    # only: the guard's lane_half_width_m); the same car in lane 1 stops for it
+    net = plain_net(
+        tmp_path,
+        '<node id="n0" x="0" y="0"/><node id="n1" x="300" y="0"/>',
+        '<edge id="road" from="n0" to="n1" numLanes="2" speed="13.89" width="3.2"/>',
+    )
+    lanes = sumolib.net.readNet(str(net)).getEdge("road").getLanes()
+    lane0_y, lane1_y = lanes[0].getShape()[0][1], lanes[1].getShape()[0][1]
+    edge_y = (lane0_y + lane1_y) / 2
+    agent = Pose(150.0, edge_y + math.copysign(0.4, lane1_y - lane0_y), 0.0)
+    passing, gap, lane = _one_car_past(cache_dir, tmp_path, net, "road", 0, agent)
+    assert lane == "road_1"
+    assert passing > 12.0 and gap > 0.3, (passing, gap)
+    stopping, gap, _ = _one_car_past(cache_dir, tmp_path, net, "road", 1, agent)
+    assert stopping < 0.1 and gap > 0.5, (stopping, gap)
