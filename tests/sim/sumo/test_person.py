@@ -124,6 +124,30 @@ def test_a_car_stops_for_the_agent_inside_a_junction(cache_dir, tmp_path):
     assert gap > 0.5
 
 
+def _one_car_past(
+    cache_dir, tmp_path, net, edges, lane_index, agent, steps=300, watch_from_s=5.0, depart_s=1
+):
+    """(min speed from ``watch_from_s`` on, min clearance, the agent's SUMO lane) of one car
+    driving ``edges`` from lane ``lane_index`` while the agent stands at ``agent``."""
+    routes = tmp_path / "one.rou.xml"
+    routes.write_text(
+        f'<routes><vType id="car" vClass="passenger"/><route id="r" edges="{edges}"/>'
+        f'<vehicle id="car0" type="car" route="r" depart="{depart_s}" departLane="{lane_index}" '
+        'departSpeed="max"/></routes>'
+    )
+    min_speed, min_gap = math.inf, math.inf
+    with sumo_world(TrafficFiles(route_paths=(routes,)), agent, cache_dir, net=net) as world:
+        for _ in range(steps):
+            world.apply_command(0.0, 0.0)
+            world.step()
+            cars = world.nearby_obstacles(60.0)
+            if cars and world.time_s > watch_from_s:
+                min_speed = min(min_speed, cars[0].speed_mps)
+            min_gap = min(min_gap, world.safety_report().min_clearance_m)
+        lane = world.sumo_agent_lane()
+    return min_speed, min_gap, lane
+
+
 def test_a_car_stops_for_the_agent_on_a_living_street(cache_dir, tmp_path):
     # a lane cars and pedestrians share (OSM's living streets, village's 232830824): the
     # map calls it road, and left off the bridge's roads the person was kept on its home
@@ -135,23 +159,11 @@ def test_a_car_stops_for_the_agent_on_a_living_street(cache_dir, tmp_path):
         'allow="pedestrian passenger"/>',
     )
     (x0, y_m), _ = sumolib.net.readNet(str(net)).getLane("living_0").getShape()[:2]
-    routes = tmp_path / "living.rou.xml"
-    routes.write_text(
-        '<routes>\n  <vType id="car" vClass="passenger"/>\n'
-        '  <vehicle id="car0" type="car" depart="0" departSpeed="max">\n'
-        '    <route edges="living"/>\n  </vehicle>\n</routes>\n'
-    )
     agent = Pose(x0 + 40.0, y_m, 0.0)
-    min_speed, min_gap = math.inf, math.inf
-    with sumo_world(TrafficFiles(route_paths=(routes,)), agent, cache_dir, net=net) as world:
-        for _ in range(400):  # 40 s: the car needs 15 s to get there
-            world.apply_command(0.0, 0.0)
-            world.step()
-            cars = world.nearby_obstacles(60.0)
-            if cars and world.time_s > 20.0:
-                min_speed = min(min_speed, cars[0].speed_mps)
-            min_gap = min(min_gap, world.safety_report().min_clearance_m)
-        lane = world.sumo_agent_lane()
+    # 40 s: the car needs 15 s to get there
+    min_speed, min_gap, lane = _one_car_past(
+        cache_dir, tmp_path, net, "living", 0, agent, steps=400, watch_from_s=20.0, depart_s=0
+    )
     assert min_speed < 0.1 and min_gap > 0.5, (min_speed, min_gap)  # waiting behind it
     assert lane == "living_0"
 
@@ -181,28 +193,6 @@ def test_stepping_in_front_of_a_car_is_reported_as_a_collision(cache_dir, tmp_pa
         assert world.agent_pose().x_m == pytest.approx(101.6)
     assert any(r.collision for r in reports)
     assert any(r.near_miss for r in reports)
-
-
-def _one_car_past(cache_dir, tmp_path, net, edges, lane_index, agent):
-    """(min speed after 5 s, min clearance, the agent's SUMO lane) of one car driving
-    ``edges`` from lane ``lane_index`` while the agent stands at ``agent``."""
-    routes = tmp_path / "one.rou.xml"
-    routes.write_text(
-        f'<routes><vType id="car" vClass="passenger"/><route id="r" edges="{edges}"/>'
-        f'<vehicle id="car0" type="car" route="r" depart="1" departLane="{lane_index}" '
-        'departSpeed="max"/></routes>'
-    )
-    min_speed, min_gap = math.inf, math.inf
-    with sumo_world(TrafficFiles(route_paths=(routes,)), agent, cache_dir, net=net) as world:
-        for _ in range(300):
-            world.apply_command(0.0, 0.0)
-            world.step()
-            cars = world.nearby_obstacles(60.0)
-            if cars and world.time_s > 5.0:
-                min_speed = min(min_speed, cars[0].speed_mps)
-            min_gap = min(min_gap, world.safety_report().min_clearance_m)
-        lane = world.sumo_agent_lane()
-    return min_speed, min_gap, lane
 
 
 TOWN10HD_NET = NETS_DIR / "town10hd" / "town10hd.net.xml.gz"
