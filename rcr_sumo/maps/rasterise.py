@@ -113,20 +113,14 @@ def read_net(net_path: Path):
 
 def net_elements(net) -> list[MapElement]:
     """Lanes, crossings, walking areas and road junction areas of a sumolib net."""
-    return roads_over_footways(list(_net_pieces(net)), list(_vehicle_lanes(net)))
+    pieces = list(_net_pieces(net))
+    vehicle_lanes = [element.geometry for element, admits_vehicles in pieces if admits_vehicles]
+    return roads_over_footways([element for element, _ in pieces], vehicle_lanes)
 
 
-def _vehicle_lanes(net) -> Iterator[Polygon]:
-    """Areas of the normal lanes that admit a vehicle a pedestrian must keep clear of."""
-    for edge in net.getEdges(withInternal=False):
-        for lane in edge.getLanes():
-            if lane.getPermissions() & ROAD_VEHICLE_CLASSES:
-                polygon = lane_polygon(lane.getShape(), lane.getWidth())
-                if polygon is not None:
-                    yield polygon
-
-
-def _net_pieces(net) -> Iterator[MapElement]:
+def _net_pieces(net) -> Iterator[tuple[MapElement, bool]]:
+    """Each map element of the net, and whether it is a normal lane that admits a vehicle a
+    pedestrian must keep clear of (those take ground from footways: roads_over_footways)."""
     road_nodes: set[str] = set()
     for edge in net.getEdges(withInternal=True):
         function = edge.getFunction()
@@ -136,12 +130,12 @@ def _net_pieces(net) -> Iterator[MapElement]:
             if function == "walkingarea":
                 polygon = _valid_polygon(lane.getShape())
                 if polygon is not None:
-                    yield MapElement(Label.SIDEWALK, f"walkingarea:{edge.getID()}", polygon)
+                    yield MapElement(Label.SIDEWALK, f"walkingarea:{edge.getID()}", polygon), False
                 continue
             if function == "crossing":
                 polygon = lane_polygon(lane.getShape(), lane.getWidth())
                 if polygon is not None:
-                    yield MapElement(Label.CROSSWALK, f"crossing:{edge.getID()}", polygon)
+                    yield MapElement(Label.CROSSWALK, f"crossing:{edge.getID()}", polygon), False
                 continue
             label = lane_label(lane.getPermissions())
             width_m = lane.getWidth()
@@ -152,12 +146,13 @@ def _net_pieces(net) -> Iterator[MapElement]:
                 road_nodes.add(edge.getToNode().getID())
             polygon = lane_polygon(lane.getShape(), width_m)
             if polygon is not None:
-                yield MapElement(label, street_key(edge), polygon)
+                admits_vehicles = bool(lane.getPermissions() & ROAD_VEHICLE_CLASSES)
+                yield MapElement(label, street_key(edge), polygon), admits_vehicles
     for node in net.getNodes():
         if node.getID() in road_nodes:
             polygon = _valid_polygon(node.getShape())
             if polygon is not None:
-                yield MapElement(Label.ROAD, f"junction:{node.getID()}", polygon)
+                yield MapElement(Label.ROAD, f"junction:{node.getID()}", polygon), False
 
 
 def roads_over_footways(
