@@ -147,8 +147,9 @@ def test_mistakes_name_the_file_and_key(tmp_path, change, message):
     "formula", ["F goal & G !crosswalk_9375", "F goal & G !road_12_1", "F goal & G !lava"]
 )
 def test_task_names_regions_and_declared_propositions(tmp_path, formula):
-    text = GOOD.replace("[relaxation]", f'[task]\nformula = "{formula}"\n'
-                        'propositions = ["lava"]\n[relaxation]')
+    text = GOOD.replace(
+        "[relaxation]", f'[task]\nformula = "{formula}"\npropositions = ["lava"]\n[relaxation]'
+    )
     assert load_scenario(_write(tmp_path, text)).task == formula
 
 
@@ -222,6 +223,26 @@ def test_sampling_keeps_clearance_from_other_labels():
                 np.array([x - 2, x + 2, x, x]), np.array([y, y, y - 2, y + 2])
             )
             assert (around == Label.SIDEWALK).all()
+
+
+def test_an_edit_of_the_map_redraws_only_the_pairs_on_the_ground_it_changed():
+    semantic = _tiny_map()
+    edited_labels = semantic.labels.copy()
+    edited_labels[2:6, 2:6] = Label.GRASS  # a lawn laid in one corner
+    edited = semantic.with_labels(edited_labels)
+    before = [
+        sample_start_goal(semantic, np.random.default_rng([3, e]), 5.0, 20.0) for e in range(40)
+    ]
+    after = [sample_start_goal(edited, np.random.default_rng([3, e]), 5.0, 20.0) for e in range(40)]
+    lawn = [x < 7.0 and y < 7.0 for pair in before for x, y in pair]
+    assert 0 < sum(lawn) < 10  # some endpoints were drawn near the new lawn, most not
+    near_lawn = np.array(lawn).reshape(-1, 2)
+    for pair, moved, lawn_pair in zip(before, after, near_lawn, strict=True):
+        if not lawn_pair.any():
+            assert moved == pair  # drawn where nothing changed: the same pair
+        else:
+            for x, y in moved:
+                assert edited.label_at(x, y) == Label.SIDEWALK
 
 
 def test_impossible_sampling_is_a_clear_error():

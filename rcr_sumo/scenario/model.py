@@ -212,16 +212,29 @@ def sample_start_goal(
     min_distance_m: float,
     max_distance_m: float,
     clearance_m: float = 0.3,
-    attempts: int = 2000,
+    attempts: int = 200,
 ) -> tuple[tuple[float, float], tuple[float, float]]:
-    """A start and a goal on sidewalk cells with ``clearance_m`` of sidewalk around them."""
-    x, y = _placeable_cells(semantic, clearance_m)
-    if len(x) < 2:
+    """A start and a goal on sidewalk cells with ``clearance_m`` of sidewalk around them,
+    ``min_distance_m``-``max_distance_m`` apart.
+
+    The start is drawn uniformly over the map's bounds, the goal uniformly over the ring
+    around it, each in fixed batches of points of which the first on such a cell is kept.
+    The generator draws the same numbers whatever the map holds, so an edit of the map
+    redraws only the pairs whose points fall on the ground it changed (drawing among the
+    map's sidewalk cells by index would redraw them all).
+    """
+    placeable = _placeable_mask(semantic, clearance_m)
+    if np.count_nonzero(placeable) < 2:
         raise ScenarioError("the map has no sidewalk wide enough to place the agent on")
+    xmin, ymin, xmax, ymax = semantic.bounds_m
     for _ in range(attempts):
-        pair = _pair_from(x, y, int(rng.integers(len(x))), min_distance_m, max_distance_m, rng)
-        if pair is not None:
-            return pair
+        x, y = rng.uniform(xmin, xmax, _BATCH), rng.uniform(ymin, ymax, _BATCH)
+        start = _first_placeable(semantic, placeable, x, y)
+        if start is None:
+            continue
+        goal = _goal_around(semantic, placeable, start, min_distance_m, max_distance_m, rng)
+        if goal is not None:
+            return start, goal
     raise ScenarioError(
         f"no two sidewalk points {min_distance_m:g}-{max_distance_m:g} m apart were found"
     )
@@ -240,56 +253,79 @@ def sample_start_goal_in_town(
     The start is a point drawn uniformly on the town's sidewalk area (a sidewalk element
     by its area, then a point in it), moved to the nearest sidewalk cell with
     ``clearance_m`` around it; the goal is drawn as :func:`sample_start_goal` draws it,
-    among such cells ``min_distance_m``-``max_distance_m`` from the start, on the map of
-    a window that holds all of them.
+    on the ring around the start, on the map of a window that holds the ring.
     """
     sidewalks = town.sidewalk_elements()
     if not sidewalks:
         raise ScenarioError("the map has no sidewalk wide enough to place the agent on")
     weights = np.array([element.geometry.area for element in sidewalks])
     weights /= weights.sum()
-    # cells within max_distance_m of a start within SNAP_M of the point, and the erosion's
-    # reach, all inside the window
+    # the ring around a start within SNAP_M of the point, and the erosion's reach, all
+    # inside the window
     reach_m = max_distance_m + clearance_m + _SNAP_M + 2 * town.resolution_m
     for _ in range(attempts):
         px, py = _point_in(sidewalks[int(rng.choice(len(sidewalks), p=weights))], rng)
         window = town.map_of((px - reach_m, py - reach_m, px + reach_m, py + reach_m))
-        x, y = _placeable_cells(window, clearance_m)
-        if len(x) == 0:
+        placeable = _placeable_mask(window, clearance_m)
+        rows, cols = np.nonzero(placeable)
+        if len(rows) == 0:
             continue
-        start = int(np.argmin(np.hypot(x - px, y - py)))
-        if math.hypot(x[start] - px, y[start] - py) > _SNAP_M:
+        x, y = window.cell_centre(rows, cols)
+        nearest = int(np.argmin(np.hypot(x - px, y - py)))
+        if math.hypot(x[nearest] - px, y[nearest] - py) > _SNAP_M:
             continue  # a sidewalk too narrow to stand on here: draw again
-        pair = _pair_from(x, y, start, min_distance_m, max_distance_m, rng)
-        if pair is not None:
-            return pair
+        start = (float(x[nearest]), float(y[nearest]))
+        goal = _goal_around(window, placeable, start, min_distance_m, max_distance_m, rng)
+        if goal is not None:
+            return start, goal
     raise ScenarioError(
         f"no two sidewalk points {min_distance_m:g}-{max_distance_m:g} m apart were found"
     )
 
 
 _SNAP_M = 3.0  # a drawn start this far from ground the agent fits on is drawn again
+_BATCH = 512  # points drawn at a time for one endpoint; the first placeable one is kept
 
 
-def _placeable_cells(semantic: SemanticMap, clearance_m: float):
-    """Centres of the sidewalk cells with ``clearance_m`` of sidewalk around them."""
+def _placeable_mask(semantic: SemanticMap, clearance_m: float) -> np.ndarray:
+    """The sidewalk cells with ``clearance_m`` of sidewalk around them."""
     sidewalk = semantic.labels == Label.SIDEWALK
     radius_cells = max(int(math.ceil(clearance_m / semantic.resolution_m)), 0)
     if radius_cells:
         sidewalk = ndimage.binary_erosion(sidewalk, iterations=radius_cells)
-    rows, cols = np.nonzero(sidewalk)
-    return semantic.cell_centre(rows, cols)
+    return sidewalk
 
 
-def _pair_from(x, y, start: int, min_distance_m: float, max_distance_m: float, rng):
-    """The start cell and a goal drawn among the cells ``min_distance_m``-``max_distance_m``
-    from it, or None if there is none."""
-    distance = np.hypot(x - x[start], y - y[start])
-    choices = np.nonzero((distance >= min_distance_m) & (distance <= max_distance_m))[0]
-    if not len(choices):
+def _first_placeable(semantic: SemanticMap, placeable: np.ndarray, x, y, keep=None):
+    """Centre of the cell of the first point (in draw order) on a placeable cell that
+    ``keep`` (a mask over the centres, or None) allows; None if there is none."""
+    row, col = semantic.cell_of(x, y)
+    inside = semantic.contains_cell(row, col)
+    hit = np.zeros(len(row), dtype=bool)
+    hit[inside] = placeable[row[inside], col[inside]]
+    cx, cy = semantic.cell_centre(row, col)
+    if keep is not None:
+        hit &= keep(cx, cy)
+    found = np.flatnonzero(hit)
+    if not len(found):
         return None
-    goal = int(choices[rng.integers(len(choices))])
-    return (float(x[start]), float(y[start])), (float(x[goal]), float(y[goal]))
+    return float(cx[found[0]]), float(cy[found[0]])
+
+
+def _goal_around(semantic, placeable, start, min_distance_m, max_distance_m, rng):
+    """A goal drawn uniformly on the ring ``min_distance_m``-``max_distance_m`` around
+    ``start`` (by area), on a placeable cell whose centre is in the ring; None if one
+    batch finds none."""
+    radius_m = np.sqrt(rng.uniform(min_distance_m**2, max_distance_m**2, _BATCH))
+    angle_rad = rng.uniform(0.0, 2.0 * math.pi, _BATCH)
+    x = start[0] + radius_m * np.cos(angle_rad)
+    y = start[1] + radius_m * np.sin(angle_rad)
+
+    def in_ring(cx, cy):
+        distance_m = np.hypot(cx - start[0], cy - start[1])
+        return (distance_m >= min_distance_m) & (distance_m <= max_distance_m)
+
+    return _first_placeable(semantic, placeable, x, y, keep=in_ring)
 
 
 def _point_in(element, rng: np.random.Generator) -> tuple[float, float]:
