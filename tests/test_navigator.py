@@ -12,8 +12,9 @@ from rcr_sumo.errors import ConfigError
 from rcr_sumo.ltl import parse
 from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
-from rcr_sumo.planning.crossing import CrossingConfig, box_distance_m
+from rcr_sumo.planning.crossing import CrossingConfig
 from rcr_sumo.planning.task_policy import PlanContext
+from rcr_sumo.planning.vehicle_conflicts import box_distance_m
 from rcr_sumo.regions.growing import split_instances
 from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.kinematic import KinematicWorld, PathMover, ScriptedMover, ScriptedSignal

@@ -110,7 +110,7 @@ class CrossingGuard:
         ids = [o.obstacle_id for o in vehicles]
         routes_for = None if routes_of is None else partial(routes_of, ids)
         self.decision = decision = decide_crossing(
-            stretch, stopping_m, vehicles, signal, cfg, routes_for
+            stretch, stopping_m, vehicles, signal, cfg, routes_for, dwa.max_speed_mps
         )
         if not decision.wait:
             return self._watched(samples, agent_s, state, stretch, vehicles, routes_for, path_xy)

@@ -34,14 +34,9 @@ import numpy as np
 
 from rcr_sumo.errors import require_non_negative, require_positive
 from rcr_sumo.maps.semantic_map import Label
-from rcr_sumo.planning.dwa import DwaConfig, closest_on_polyline, distance_to_polyline
-from rcr_sumo.planning.vehicle_prediction import (
-    can_stop_before,
-    earliest_close_many_s,
-    earliest_close_s,
-    first_within,
-    path_samples,
-)
+from rcr_sumo.planning.dwa import DwaConfig
+from rcr_sumo.planning.path_samples import PathSamples
+from rcr_sumo.planning.vehicle_conflicts import SoonestWalk, vehicle_conflict
 from rcr_sumo.sim.interface import MovingObstacle, PedestrianSignal, VehicleRoute
 
 TRAFFIC_LABELS = (Label.ROAD, Label.CROSSWALK)
@@ -120,6 +115,17 @@ class CrossingConfig:
     # this close to the lane's centre line (half SUMO's default 3.2 m lane; wider lanes
     # see it sooner, so this errs on the side of late).
     lane_half_width_m: float = 1.6
+    # A vehicle whose body is past every part of the agent's line it comes near, min_gap_s
+    # before the agent could be at the first of them (walking at its top speed), is no
+    # conflict, if it gets past braking this much harder than it is braking now. Without
+    # this, every car that could slow down and be at the line when the agent is counts,
+    # however fast it is passing now (turning cars at 7-14 m/s past town10hd's :719_c2).
+    # SUMO's dawdling (sigma 0.5 of 2.6 m/s2) slows a car for a step, not for seconds:
+    # 0.5 m/s2 kept up over a pass of a few seconds is more than it does. A car braking
+    # for the agent, a turn or a queue shows it in its acceleration now. False: no vehicle
+    # is excused so.
+    passing_excused: bool = True
+    passing_decel_mps2: float = 0.5  # (see passing_excused)
     prediction_step_s: float = 0.2  # vehicles are predicted at this spacing
     # On the crossing, keep watching: a vehicle that may reach the line ahead before the
     # agent is across (at the reckoned pace) makes it hurry on or step back, whichever
@@ -169,6 +175,7 @@ class CrossingConfig:
             "yield_reaction_s",
             "yield_margin_m",
             "lane_half_width_m",
+            "passing_decel_mps2",
             "moving_vehicle_mps",
             "moving_vehicle_margin_m",
             "hurry_weight_speed",
@@ -206,47 +213,6 @@ class CrossingDecision:
     reason: str = ""  # RED_SIGNAL, SIGNAL_ENDING, VEHICLE_APPROACHING or ""
     stretch: CrossingStretch | None = None
     vehicle_id: str = ""  # the vehicle that made the agent wait
-
-
-@dataclass(frozen=True)
-class PathSamples:
-    """A path read every ``step_m``: built once per path, so a control step only slices it.
-
-    ``vertex_s_m``: arc length at each vertex; ``s_m``: arc length of each sample ``xy_m``.
-    """
-
-    path_xy_m: np.ndarray
-    vertex_s_m: np.ndarray
-    xy_m: np.ndarray
-    s_m: np.ndarray
-
-    @staticmethod
-    def of(path_xy_m: np.ndarray, step_m: float) -> PathSamples:
-        path = np.asarray(path_xy_m, float).reshape(-1, 2)
-        if len(path) < 2:
-            return PathSamples(path, np.zeros(len(path)), path, np.zeros(len(path)))
-        vertex_s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
-        s = np.append(np.arange(0.0, vertex_s[-1], step_m), vertex_s[-1])
-        xy = np.stack([np.interp(s, vertex_s, path[:, 0]), np.interp(s, vertex_s, path[:, 1])], 1)
-        return PathSamples(path, vertex_s, xy, s)
-
-    def locate(self, xy_m) -> float:
-        """Arc length of the path point closest to ``xy_m``."""
-        if len(self.path_xy_m) < 2:
-            return 0.0
-        i, fraction = closest_on_polyline(self.path_xy_m, np.asarray(xy_m, float))
-        return float(self.vertex_s_m[i] + fraction * (self.vertex_s_m[i + 1] - self.vertex_s_m[i]))
-
-    def point_at(self, s_m: float) -> np.ndarray:
-        path, s = self.path_xy_m, self.vertex_s_m
-        return np.array([np.interp(s_m, s, path[:, 0]), np.interp(s_m, s, path[:, 1])])
-
-    def between(self, from_s_m: float, to_s_m: float) -> np.ndarray:
-        """The path from arc length ``from_s_m`` to ``to_s_m`` (its vertices in between)."""
-        if len(self.path_xy_m) < 2 or to_s_m <= from_s_m:
-            return self.point_at(from_s_m)[None] if len(self.path_xy_m) else self.path_xy_m
-        inner = self.path_xy_m[(self.vertex_s_m > from_s_m) & (self.vertex_s_m < to_s_m)]
-        return np.vstack([self.point_at(from_s_m)[None], inner, self.point_at(to_s_m)[None]])
 
 
 def hold_distance_m(
@@ -330,207 +296,6 @@ def stopping_distance_m(speed_mps: float, dwa: DwaConfig) -> float:
     return sum(max(dwa.min_speed_mps, speed_mps - drop * k) for k in range(1, steps + 1)) * dwa.dt_s
 
 
-def vehicle_conflict(
-    line_xy_m: np.ndarray,
-    vehicles: Sequence[MovingObstacle],
-    horizon_s: float,
-    config: CrossingConfig,
-    routes: Mapping[str, VehicleRoute] | None = None,
-    seen_from_m: float | None = None,
-    crosswalk_m: float = math.inf,
-    line_start_s: float | None = None,
-) -> MovingObstacle | None:
-    """A vehicle that can come within ``clearance_m`` of the line within ``horizon_s``, or
-    None: along its route where ``routes`` has one, else along a straight line.
-
-    ``line_start_s``: the agent walks the line from its start (at this time) to its end (at
-    ``horizon_s``) at an even pace; a routed vehicle is then in its way only where it can
-    reach a part of the line before the agent has passed that part (a car bound for the far
-    lanes that gets there after the agent is through them is no conflict). None: the whole
-    line must stay clear until ``horizon_s``.
-
-    ``seen_from_m``: the simulator's vehicles yield to the agent on this line, which starts
-    this far from it (None: they do not); a routed vehicle that could still stop comfortably
-    once it sees the agent is then no conflict. On the line's first ``crosswalk_m`` (a
-    crossing) a vehicle sees the agent once it is in its way, within its width; beyond, on
-    a road lane, from the moment the agent steps onto the road (SUMO: a person on a lane is
-    seen by every vehicle bound over it).
-    """
-    routes = routes or {}
-    for vehicle in vehicles:
-        route = routes.get(vehicle.obstacle_id)
-        if route is not None and _route_conflicts(
-            line_xy_m, vehicle, route, horizon_s, config, seen_from_m, crosswalk_m, line_start_s
-        ):
-            return vehicle
-    unrouted = [o for o in vehicles if o.obstacle_id not in routes]
-    return straight_line_conflict(line_xy_m, unrouted, horizon_s, config)
-
-
-def _route_conflicts(
-    line_xy_m: np.ndarray,
-    vehicle: MovingObstacle,
-    route: VehicleRoute,
-    horizon_s: float,
-    config: CrossingConfig,
-    seen_from_m: float | None,
-    crosswalk_m: float,
-    line_start_s: float | None = None,
-) -> bool:
-    """Whether a vehicle driving its route may be in the agent's way before it has crossed:
-    its body is on the line now, or its front can come close to the line within the
-    horizon (with ``line_start_s``: to a part of the line before the agent is past it),
-    unless a red light holds it short of the line all that time or it would stop for the
-    agent in comfort."""
-    if not len(line_xy_m):
-        return False
-    s_m, points = path_samples(route, config.sample_step_m)
-    distance_m = distance_to_polyline(points, line_xy_m) if len(s_m) else np.zeros(0)
-    if route.stop_at_m is not None and route.red_for_s >= horizon_s:
-        # held at its red light until the agent is across: only its body in the way counts
-        if box_distance_m(vehicle, line_xy_m) < config.held_clearance_m:
-            return True
-        stops_close_m = first_within(s_m, distance_m, route.width_m / 2 + config.held_clearance_m)
-        return stops_close_m is not None and stops_close_m <= route.stop_at_m
-    if box_distance_m(vehicle, line_xy_m) < config.contact_margin_m:
-        return True
-    near_reach_m = route.width_m / 2 + config.clearance_m + config.route_margin_m
-    near_m = first_within(s_m, distance_m, near_reach_m)
-    if near_m is None or earliest_close_s(route, near_m) > horizon_s:
-        return False
-    near = distance_m < near_reach_m
-    if line_start_s is not None and _comes_after_agent(
-        line_xy_m, s_m[near], points[near], route, near_reach_m, line_start_s, horizon_s
-    ):
-        return False
-    contact_m = first_within(s_m, distance_m, route.width_m / 2 + config.contact_margin_m)
-    if seen_from_m is None or contact_m is None:
-        return True
-    seen_after_s = _time_to_reach_s(line_xy_m, route, contact_m, seen_from_m, crosswalk_m, config)
-    return not can_stop_before(
-        route, contact_m, seen_after_s, config.yield_reaction_s, config.yield_margin_m
-    )
-
-
-def _comes_after_agent(
-    line_xy_m: np.ndarray,
-    near_s_m: np.ndarray,
-    near_points: np.ndarray,
-    route: VehicleRoute,
-    reach_m: float,
-    line_start_s: float,
-    horizon_s: float,
-) -> bool:
-    """Whether the vehicle's front reaches every part of the line it comes near (its path
-    samples within ``reach_m`` of the line: arc lengths ``near_s_m``, points
-    ``near_points``) only after the agent, walking the line evenly from ``line_start_s`` to
-    ``horizon_s``, has passed the farthest point of the line within ``reach_m`` of it."""
-    line = np.asarray(line_xy_m, float).reshape(-1, 2)
-    along_m = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(line, axis=0).T))])
-    gap_m = np.hypot(
-        near_points[:, None, 0] - line[None, :, 0], near_points[:, None, 1] - line[None, :, 1]
-    )
-    within = gap_m < reach_m
-    if not within.any(axis=1).all():  # a sample near a segment between two line points
-        within |= gap_m <= gap_m.min(axis=1, keepdims=True)
-    farthest_m = np.where(within, along_m[None, :], -np.inf).max(axis=1)
-    share = farthest_m / along_m[-1] if along_m[-1] > 0 else np.ones(len(farthest_m))
-    agent_past_s = line_start_s + (horizon_s - line_start_s) * share
-    return bool(np.all(earliest_close_many_s(route, near_s_m) > agent_past_s))
-
-
-def box_distance_m(vehicle: MovingObstacle, points_xy_m: np.ndarray) -> float:
-    """The smallest distance from the points to the vehicle's box (its circle for a circle)."""
-    points = np.asarray(points_xy_m, float).reshape(-1, 2)
-    dx, dy = points[:, 0] - vehicle.x_m, points[:, 1] - vehicle.y_m
-    if vehicle.length_m <= 0 or vehicle.width_m <= 0:
-        return float(max(0.0, np.hypot(dx, dy).min() - vehicle.radius_m))
-    c, s = math.cos(vehicle.heading_rad), math.sin(vehicle.heading_rad)
-    along = np.maximum(np.abs(dx * c + dy * s) - vehicle.length_m / 2, 0.0)
-    across = np.maximum(np.abs(-dx * s + dy * c) - vehicle.width_m / 2, 0.0)
-    return float(np.hypot(along, across).min())
-
-
-def _time_to_reach_s(
-    line_xy_m: np.ndarray,
-    route: VehicleRoute,
-    contact_m: float,
-    seen_from_m: float,
-    crosswalk_m: float,
-    config: CrossingConfig,
-) -> float:
-    """When the vehicle sees the agent, at the reckoned pace from ``seen_from_m`` before
-    the line: on the crosswalk part, as the agent reaches the line's point nearest the
-    vehicle's contact point (within its width); on the road part beyond, as it steps into
-    the vehicle's lane (within ``lane_half_width_m`` of its path, and not before the road
-    begins). SUMO's vehicles see a person on their own lane only: on town10hd (reactive 90
-    at ``04c1889``) a car in the next lane drove on at 14.6 m/s while the agent crossed the
-    lane beside it and braked once the agent stepped into its lane, 13 m ahead, too late."""
-    path = PathSamples.of(route.path_xy_m, config.sample_step_m)
-    line = PathSamples.of(line_xy_m, config.sample_step_m)
-    along_m = line.locate(path.point_at(contact_m)) if len(line_xy_m) > 1 else 0.0
-    if along_m <= crosswalk_m:
-        return (seen_from_m + along_m) / config.walk_speed_mps
-    in_lane = distance_to_polyline(line.xy_m, path.path_xy_m) <= config.lane_half_width_m
-    in_lane &= line.s_m >= crosswalk_m
-    lane_m = float(line.s_m[np.argmax(in_lane)]) if in_lane.any() else along_m
-    return (seen_from_m + max(crosswalk_m, min(lane_m, along_m))) / config.walk_speed_mps
-
-
-def straight_line_conflict(
-    line_xy_m: np.ndarray,
-    vehicles: Sequence[MovingObstacle],
-    horizon_s: float,
-    config: CrossingConfig,
-) -> MovingObstacle | None:
-    """A vehicle whose constant-velocity path passes within ``clearance_m`` of the line
-    within ``horizon_s``, or None. Vehicles are covered by their circles (their size)."""
-    circles = [(o, c) for o in vehicles for c in o.covering_circles()]
-    if not circles or not len(line_xy_m):
-        return None
-    cx = np.array([c[0] for _, c in circles])
-    cy = np.array([c[1] for _, c in circles])
-    reach = np.array([c[2] for _, c in circles]) + config.clearance_m
-    vx = np.array([o.vx_mps for o, _ in circles])
-    vy = np.array([o.vy_mps for o, _ in circles])
-    now = distance_to_polyline(np.stack([cx, cy], 1), line_xy_m)
-    # A moving vehicle this close may be turning into the crossing: its heading says little
-    # about where it goes next (seen in SUMO: turning cars hit agents the prediction cleared).
-    # Only one closing in on the line counts: a car turning away or driving off does not.
-    moving = np.hypot(vx, vy) > config.moving_vehicle_mps
-    soon = distance_to_polyline(np.stack([cx + vx * 0.5, cy + vy * 0.5], 1), line_xy_m)
-    turning_in = moving & (now < reach + config.moving_vehicle_margin_m) & (soon < now)
-    if turning_in.any():
-        return circles[int(np.argmax(turning_in))][0]
-    # Cheap cut first: circles that cannot reach the line within the horizon at their speed.
-    near = now - np.hypot(vx, vy) * horizon_s < reach
-    if not near.any():
-        return None
-    idx = np.flatnonzero(near & _sweep_may_touch(line_xy_m, cx, cy, vx, vy, horizon_s, reach))
-    if not idx.size:
-        return None
-    t = np.append(np.arange(0.0, horizon_s, config.prediction_step_s), horizon_s)
-    px = cx[idx][:, None] + vx[idx][:, None] * t[None, :]
-    py = cy[idx][:, None] + vy[idx][:, None] * t[None, :]
-    gap = distance_to_polyline(np.stack([px.ravel(), py.ravel()], 1), line_xy_m)
-    hit = (gap.reshape(px.shape) < reach[idx][:, None]).any(axis=1)
-    if not hit.any():
-        return None
-    return circles[int(idx[np.argmax(hit)])][0]
-
-
-def _sweep_may_touch(line_xy_m, cx, cy, vx, vy, horizon_s: float, reach) -> np.ndarray:
-    """Per circle, whether its straight sweep over the horizon passes within ``reach`` of the
-    line's bounding box: the ones that do not cannot come within ``reach`` of the line at
-    any predicted time, and need no sampling (most of a crossing's vehicles)."""
-    x_lo, y_lo = line_xy_m.min(axis=0)
-    x_hi, y_hi = line_xy_m.max(axis=0)
-    ex, ey = cx + vx * horizon_s, cy + vy * horizon_s
-    dx = np.maximum(0.0, np.maximum(np.minimum(cx, ex) - x_hi, x_lo - np.maximum(cx, ex)))
-    dy = np.maximum(0.0, np.maximum(np.minimum(cy, ey) - y_hi, y_lo - np.maximum(cy, ey)))
-    return np.hypot(dx, dy) < reach + 1e-9
-
-
 def committed(stretch: CrossingStretch, stopping_m: float) -> bool:
     """Whether the agent is on the stretch, or too close to stop before it."""
     return stretch.on_crossing or stretch.entry_m < stopping_m
@@ -549,6 +314,7 @@ def decide_crossing(
     signal: PedestrianSignal | None,
     config: CrossingConfig,
     routes_for: Callable[[float], Mapping[str, VehicleRoute]] | None = None,
+    top_speed_mps: float | None = None,
 ) -> CrossingDecision:
     """Go or wait before ``stretch`` (see the module docstring for the rules).
 
@@ -556,6 +322,8 @@ def decide_crossing(
     can no longer stop before the stretch is committed, like one already on it.
     ``routes_for(horizon_s)``: where the vehicles are going within the horizon (those without
     a route are predicted along a straight line); asked only when the light lets the agent go.
+    ``top_speed_mps``: the agent's top speed (the soonest it can be on the line); None: no
+    vehicle is excused for passing first.
     """
     if not config.enabled or stretch is None:
         return CrossingDecision(False, stretch=stretch)
@@ -591,6 +359,7 @@ def decide_crossing(
         stretch.entry_m if config.vehicles_yield else None,
         stretch.crosswalk_m,
         stretch.entry_m / config.walk_speed_mps + config.min_gap_s,
+        None if top_speed_mps is None else SoonestWalk(stretch.entry_m, top_speed_mps),
     )
     if vehicle is not None:
         return CrossingDecision(True, VEHICLE_APPROACHING, stretch, vehicle.obstacle_id)

@@ -22,9 +22,9 @@ from rcr_sumo.planning.crossing import (
     LabelLookup,
     PathSamples,
     stopping_distance_m,
-    vehicle_conflict,
 )
 from rcr_sumo.planning.dwa import DwaConfig
+from rcr_sumo.planning.vehicle_conflicts import SoonestWalk, vehicle_conflict
 from rcr_sumo.planning.vehicle_prediction import earliest_arrival_s
 from rcr_sumo.sim.interface import MovingObstacle, VehicleRoute
 
@@ -143,11 +143,12 @@ def watch_crossing(
     horizon_s = max(pace_s, back_s) if can_step_back else pace_s
     routes = routes_for(horizon_s) if routes_for is not None else None
     seen_from = 0.0 if config.vehicles_yield else None
+    soonest = SoonestWalk(0.0, dwa.max_speed_mps)
 
     def threat(line: np.ndarray, horizon_s: float, crosswalk_m: float):
         # the agent is at the line's start now and at its end at the horizon
         return vehicle_conflict(
-            line, vehicles, horizon_s, config, routes, seen_from, crosswalk_m, 0.0
+            line, vehicles, horizon_s, config, routes, seen_from, crosswalk_m, 0.0, soonest
         )
 
     def threat_to(spot: np.ndarray):

@@ -42,6 +42,19 @@ def earliest_arrival_s(
     return to_top_s + (distance_m - to_top_m) / top_mps
 
 
+def covering_s(distance_m: float, speed_mps: float, decel_mps2: float) -> float:
+    """How long a vehicle at ``speed_mps`` braking evenly at ``decel_mps2`` takes to cover
+    ``distance_m`` (inf if it stops short of it)."""
+    if distance_m <= 0:
+        return 0.0
+    left = speed_mps**2 - 2 * max(decel_mps2, 0.0) * distance_m
+    if speed_mps <= 0 or left < 0:
+        return math.inf
+    # the root of s = v t - b t^2 / 2 written without v - sqrt(...): no cancellation
+    # for gentle braking
+    return 2 * distance_m / (speed_mps + math.sqrt(left))
+
+
 def fastest_state(route: VehicleRoute, after_s: float) -> tuple[float, float]:
     """(distance [m], speed [m/s]) of the vehicle after ``after_s`` seconds at full
     acceleration up to its top speed: the farthest and fastest it can be then."""

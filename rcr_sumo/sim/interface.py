@@ -139,7 +139,8 @@ class VehicleRoute:
     horizon the world was asked about. Along that path it can go no faster than accelerating
     at ``max_accel_mps2`` up to ``max_speed_mps``; ``decel_mps2`` is how hard it brakes
     in comfort. ``stop_at_m``: an arc length it cannot pass for the next ``red_for_s``
-    seconds (its light is red), or None.
+    seconds (its light is red), or None. ``accel_mps2``: its acceleration now (negative:
+    it is braking).
     """
 
     vehicle_id: str
@@ -152,6 +153,7 @@ class VehicleRoute:
     decel_mps2: float = 4.5  # SUMO's default for passenger cars
     stop_at_m: float | None = None
     red_for_s: float = 0.0
+    accel_mps2: float = 0.0
 
 
 @runtime_checkable

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from rcr_sumo.errors import ConfigError, SimulationError
 from rcr_sumo.maps.semantic_map import Label
-from rcr_sumo.planning import crossing
+from rcr_sumo.planning import vehicle_conflicts
 from rcr_sumo.planning.crossing import (
     RED_SIGNAL,
     SIGNAL_ENDING,
@@ -176,7 +176,7 @@ def test_skipping_vehicles_whose_sweep_misses_the_line_changes_no_verdict(seed, 
         vehicles.append(_car(*start, *velocity, name=f"car{i}"))
     found = vehicle_conflict(line, vehicles, horizon_s, CONFIG)
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(crossing, "_sweep_may_touch", lambda *args: True)
+        patch.setattr(vehicle_conflicts, "_sweep_may_touch", lambda *args: True)
         sampled = vehicle_conflict(line, vehicles, horizon_s, CONFIG)
     assert (found and found.obstacle_id) == (sampled and sampled.obstacle_id)
 

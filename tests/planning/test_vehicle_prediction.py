@@ -4,6 +4,7 @@ against geometry, and the guard's rules for turning, held and yielding vehicles.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,14 +14,18 @@ from hypothesis import strategies as st
 from rcr_sumo.planning.crossing import (
     CrossingConfig,
     PathSamples,
-    box_distance_m,
     find_stretch,
+)
+from rcr_sumo.planning.vehicle_conflicts import (
+    SoonestWalk,
+    box_distance_m,
     straight_line_conflict,
     vehicle_conflict,
 )
 from rcr_sumo.planning.vehicle_prediction import (
     body_points_along_route,
     can_stop_before,
+    covering_s,
     earliest_arrival_s,
     earliest_close_many_s,
     earliest_close_s,
@@ -63,6 +68,25 @@ def test_earliest_arrival_matches_integrated_full_acceleration(
     )
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    distance_m=st.floats(0.0, 60.0),
+    speed_mps=st.floats(0.1, 15.0),
+    decel_mps2=st.floats(0.0, 4.0),
+)
+def test_covering_time_matches_integrated_even_braking(distance_m, speed_mps, decel_mps2):
+    s, v, t, dt_s = 0.0, speed_mps, 0.0, 1e-4
+    while s < distance_m and v > 0:
+        v_next = max(0.0, v - decel_mps2 * dt_s)
+        s += 0.5 * (v + v_next) * dt_s
+        v, t = v_next, t + dt_s
+    exact = covering_s(distance_m, speed_mps, decel_mps2)
+    if s < distance_m - 1e-3:  # stopped short
+        assert exact == math.inf
+    elif math.isfinite(exact) and exact < 50:
+        assert exact == pytest.approx(t, abs=2e-3)
+
+
 def _route(path, speed_mps=10.0, **fields):
     defaults = dict(max_speed_mps=14.0, max_accel_mps2=2.6, length_m=5.0, width_m=1.8)
     defaults.update(fields)
@@ -103,8 +127,14 @@ def test_a_vehicle_can_stop_before_the_agent_only_with_room_to_brake():
 
 def _car_box(x_m, y_m, heading_rad, speed_mps):
     return MovingObstacle(
-        "car", x_m, y_m, speed_mps * math.cos(heading_rad), speed_mps * math.sin(heading_rad),
-        heading_rad=heading_rad, length_m=5.0, width_m=1.8,
+        "car",
+        x_m,
+        y_m,
+        speed_mps * math.cos(heading_rad),
+        speed_mps * math.sin(heading_rad),
+        heading_rad=heading_rad,
+        length_m=5.0,
+        width_m=1.8,
     )
 
 
@@ -145,6 +175,20 @@ def test_a_car_held_at_its_red_light_beside_the_crosswalk_is_no_conflict():
     assert vehicle_conflict(LINE, [car], 12.0, CONFIG, {"car": _route(path, 0.0)}) is car
 
 
+def test_a_red_light_beyond_the_line_leaves_the_car_to_its_timing():
+    # standing 150 m east of the line, its red 10 m past the line: flat out (2.6 m/s2 to
+    # 14 m/s) it is at the line after 13.4 s, after the 12 s the agent needs
+    car = _car_box(180.0 + 2.5, 21.0, math.pi, 0.0)
+    path = [(180.0, 21.0), (-40.0, 21.0)]
+    light_on = {"car": _route(path, 0.0, stop_at_m=160.0, red_for_s=40.0)}
+    assert vehicle_conflict(LINE, [car], 12.0, CONFIG, light_on) is None
+    assert vehicle_conflict(LINE, [car], 14.0, CONFIG, light_on) is car
+    # moving at 14 m/s it is there within 12 s, whatever the light beyond
+    fast = _car_box(180.0 + 2.5, 21.0, math.pi, 14.0)
+    light_on_fast = {"car": _route(path, 14.0, stop_at_m=160.0, red_for_s=40.0)}
+    assert vehicle_conflict(LINE, [fast], 12.0, CONFIG, light_on_fast) is fast
+
+
 def test_on_a_crosswalk_a_car_that_can_stop_in_comfort_is_no_conflict():
     route = _route([(80.0, 21.0), (-40.0, 21.0)], 8.0, max_speed_mps=8.0)  # 48 m away
     car = _car_box(82.5, 21.0, math.pi, 8.0)
@@ -165,8 +209,11 @@ def test_a_stretch_knows_how_far_its_first_crosswalk_part_runs():
     assert stretch.crosswalk and stretch.entry_m == pytest.approx(2.0, abs=0.25)
     assert stretch.crosswalk_m == pytest.approx(3.0 + 2.0, abs=0.3)  # y 18 -> 21, x 30 -> 32
     across = find_stretch(
-        PathSamples.of(np.array([(30.0, 16.0), (30.0, 26.0)]), 0.25), 0.0, (30.0, 16.0),
-        town.label_at, CONFIG,
+        PathSamples.of(np.array([(30.0, 16.0), (30.0, 26.0)]), 0.25),
+        0.0,
+        (30.0, 16.0),
+        town.label_at,
+        CONFIG,
     )
     assert across.crosswalk_m == pytest.approx(across.length_m, abs=0.3)
 
@@ -275,9 +322,51 @@ def test_the_arrivals_of_many_points_are_each_point_s_arrival(
     speed_mps, top_mps, accel_mps2, stop_at_m, red_for_s
 ):
     route = _route(
-        [(0, 0), (500, 0)], speed_mps, max_speed_mps=top_mps, max_accel_mps2=accel_mps2,
-        stop_at_m=stop_at_m, red_for_s=red_for_s,
+        [(0, 0), (500, 0)],
+        speed_mps,
+        max_speed_mps=top_mps,
+        max_accel_mps2=accel_mps2,
+        stop_at_m=stop_at_m,
+        red_for_s=red_for_s,
     )
     close_m = np.array([0.0, 0.3, 5.0, 17.5, 42.0, 120.0, 480.0])
     one_by_one = [earliest_close_s(route, float(m)) for m in close_m]
     assert earliest_close_many_s(route, close_m).tolist() == pytest.approx(one_by_one, rel=1e-12)
+
+
+def test_a_car_past_the_far_lane_before_the_agent_can_get_there_is_no_conflict():
+    # The agent stands 5 m before LINE; at its top speed (1.4 m/s) it can be at the far
+    # lane's part of the line (from y = 23 - 2.4 reach, 2.6 m along) after 7.6 / 1.4 =
+    # 5.4 s. A car in the far lane (y = 23) at 10 m/s westwards, front at x = 45, comes
+    # within reach from x = 32.2 to 27.8 (arc length 12.8 to 17.2); its rear is past that
+    # 22.2 m ahead: after 2.4 s braking 0.5 m/s2 all the way, 2.4 + 2 s gap <= 5.4 s.
+    soonest = SoonestWalk(5.0, 1.4)
+    kerb = dict(seen_from_m=None, crosswalk_m=math.inf, line_start_s=5.0 / 1.0 + 2.0)
+
+    def far_lane_car(front_x_m, **fields):
+        car = _car_box(front_x_m + 2.5, 23.0, math.pi, 10.0)
+        route = _route([(front_x_m, 23.0), (-40.0, 23.0)], 10.0, max_speed_mps=10.0, **fields)
+        return car, {"car": route}
+
+    car, routes = far_lane_car(45.0)
+    assert vehicle_conflict(LINE, [car], 14.0, CONFIG, routes, **kerb) is car  # could slow
+    assert vehicle_conflict(LINE, [car], 14.0, CONFIG, routes, **kerb, soonest=soonest) is None
+    off = replace(CONFIG, passing_excused=False)
+    assert vehicle_conflict(LINE, [car], 14.0, off, routes, **kerb, soonest=soonest) is car
+    # braking now (3 m/s2) it stops short of the line: it may be there when the agent is
+    braking, braking_routes = far_lane_car(45.0, accel_mps2=-3.0)
+    assert (
+        vehicle_conflict(LINE, [braking], 14.0, CONFIG, braking_routes, **kerb, soonest=soonest)
+        is braking
+    )
+    # 10 m further back its rear is past after 3.5 s: within the gap of the agent's 5.4 s
+    later, later_routes = far_lane_car(55.0)
+    assert (
+        vehicle_conflict(LINE, [later], 14.0, CONFIG, later_routes, **kerb, soonest=soonest)
+        is later
+    )
+    # a red light on its way before the line holds it there, to go when it may
+    held, held_routes = far_lane_car(45.0, stop_at_m=8.0, red_for_s=3.0)
+    assert (
+        vehicle_conflict(LINE, [held], 14.0, CONFIG, held_routes, **kerb, soonest=soonest) is held
+    )

@@ -59,7 +59,7 @@ class VehicleRoutes:
         return VehicleRoute(
             vid, join_shapes(shapes, top_mps * horizon_s), speed_mps, top_mps,
             vehicle.getAccel(vid), vehicle.getLength(vid), vehicle.getWidth(vid),
-            vehicle.getDecel(vid), stop_at_m, red_s,
+            vehicle.getDecel(vid), stop_at_m, red_s, vehicle.getAcceleration(vid),
         )
 
     def lanes_ahead(self, vid: str, lane: str) -> list[str]:
