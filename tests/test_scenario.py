@@ -245,6 +245,21 @@ def test_an_edit_of_the_map_redraws_only_the_pairs_on_the_ground_it_changed():
                 assert edited.label_at(x, y) == Label.SIDEWALK
 
 
+def test_sampled_pairs_are_joined_by_walkable_ground():
+    # a pocket of sidewalk (x, y in [3, 12)) walled in by buildings: no walk joins it to
+    # the rest, so no pair has an end in it
+    labels = _tiny_map().labels.copy()
+    labels[2:13, 2:13] = Label.BUILDING
+    labels[3:12, 3:12] = Label.SIDEWALK
+    semantic = SemanticMap(labels, 1.0, (0.0, 0.0))
+    ends = [
+        xy
+        for e in range(60)
+        for xy in sample_start_goal(semantic, np.random.default_rng([4, e]), 10.0, 30.0)
+    ]
+    assert not any(3 <= x < 12 and 3 <= y < 12 for x, y in ends)
+
+
 def test_impossible_sampling_is_a_clear_error():
     semantic = _tiny_map()
     with pytest.raises(ScenarioError, match="no two sidewalk points"):

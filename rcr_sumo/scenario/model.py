@@ -23,7 +23,7 @@ from rcr_sumo.ltl import to_buchi
 from rcr_sumo.maps.area import AreaConfig
 from rcr_sumo.maps.nets import NetFiles
 from rcr_sumo.maps.rasterise import cached_semantic_map
-from rcr_sumo.maps.semantic_map import Label, SemanticMap
+from rcr_sumo.maps.semantic_map import WALKABLE_CLASSES, Label, SemanticMap
 from rcr_sumo.maps.town import TownMap
 from rcr_sumo.navigator import NavigatorConfig
 from rcr_sumo.relaxation.config import RelaxationConfig
@@ -215,7 +215,9 @@ def sample_start_goal(
     attempts: int = 200,
 ) -> tuple[tuple[float, float], tuple[float, float]]:
     """A start and a goal on sidewalk cells with ``clearance_m`` of sidewalk around them,
-    ``min_distance_m``-``max_distance_m`` apart.
+    ``min_distance_m``-``max_distance_m`` apart, joined by walkable ground (a pair that
+    no relaxation can join measures no method: downtown's pair 74 at ``79f4c03`` had its
+    goal on a sidewalk walled in by buildings and unmapped ground).
 
     The start is drawn uniformly over the map's bounds, the goal uniformly over the ring
     around it, each in fixed batches of points of which the first on such a cell is kept.
@@ -226,13 +228,14 @@ def sample_start_goal(
     placeable = _placeable_mask(semantic, clearance_m)
     if np.count_nonzero(placeable) < 2:
         raise ScenarioError("the map has no sidewalk wide enough to place the agent on")
+    areas = _walkable_areas(semantic)
     xmin, ymin, xmax, ymax = semantic.bounds_m
     for _ in range(attempts):
         x, y = rng.uniform(xmin, xmax, _BATCH), rng.uniform(ymin, ymax, _BATCH)
         start = _first_placeable(semantic, placeable, x, y)
         if start is None:
             continue
-        goal = _goal_around(semantic, placeable, start, min_distance_m, max_distance_m, rng)
+        goal = _goal_around(semantic, placeable, areas, start, min_distance_m, max_distance_m, rng)
         if goal is not None:
             return start, goal
     raise ScenarioError(
@@ -275,7 +278,8 @@ def sample_start_goal_in_town(
         if math.hypot(x[nearest] - px, y[nearest] - py) > _SNAP_M:
             continue  # a sidewalk too narrow to stand on here: draw again
         start = (float(x[nearest]), float(y[nearest]))
-        goal = _goal_around(window, placeable, start, min_distance_m, max_distance_m, rng)
+        areas = _walkable_areas(window)
+        goal = _goal_around(window, placeable, areas, start, min_distance_m, max_distance_m, rng)
         if goal is not None:
             return start, goal
     raise ScenarioError(
@@ -296,6 +300,13 @@ def _placeable_mask(semantic: SemanticMap, clearance_m: float) -> np.ndarray:
     return sidewalk
 
 
+def _walkable_areas(semantic: SemanticMap) -> np.ndarray:
+    """Each cell's connected area of walkable ground (0: not walkable). 4-connected, as
+    the global path is: its diagonal steps need both cells beside them free."""
+    walkable = np.isin(semantic.labels, [Label.from_key(key) for key in WALKABLE_CLASSES])
+    return ndimage.label(walkable)[0]
+
+
 def _first_placeable(semantic: SemanticMap, placeable: np.ndarray, x, y, keep=None):
     """Centre of the cell of the first point (in draw order) on a placeable cell that
     ``keep`` (a mask over the centres, or None) allows; None if there is none."""
@@ -304,26 +315,30 @@ def _first_placeable(semantic: SemanticMap, placeable: np.ndarray, x, y, keep=No
     hit = np.zeros(len(row), dtype=bool)
     hit[inside] = placeable[row[inside], col[inside]]
     cx, cy = semantic.cell_centre(row, col)
-    if keep is not None:
-        hit &= keep(cx, cy)
     found = np.flatnonzero(hit)
+    if keep is not None and len(found):
+        found = found[keep(cx[found], cy[found])]
     if not len(found):
         return None
     return float(cx[found[0]]), float(cy[found[0]])
 
 
-def _goal_around(semantic, placeable, start, min_distance_m, max_distance_m, rng):
+def _goal_around(semantic, placeable, areas, start, min_distance_m, max_distance_m, rng):
     """A goal drawn uniformly on the ring ``min_distance_m``-``max_distance_m`` around
-    ``start`` (by area), on a placeable cell whose centre is in the ring; None if one
-    batch finds none."""
+    ``start`` (by area), on a placeable cell whose centre is in the ring, in the start's
+    walkable area (``areas``: :func:`_walkable_areas`); None if one batch finds none."""
     radius_m = np.sqrt(rng.uniform(min_distance_m**2, max_distance_m**2, _BATCH))
     angle_rad = rng.uniform(0.0, 2.0 * math.pi, _BATCH)
     x = start[0] + radius_m * np.cos(angle_rad)
     y = start[1] + radius_m * np.sin(angle_rad)
 
+    start_area = areas[semantic.cell_of(*start)]
+
     def in_ring(cx, cy):
         distance_m = np.hypot(cx - start[0], cy - start[1])
-        return (distance_m >= min_distance_m) & (distance_m <= max_distance_m)
+        row, col = semantic.cell_of(cx, cy)  # of placeable cells: on the map
+        joined = areas[row, col] == start_area
+        return (distance_m >= min_distance_m) & (distance_m <= max_distance_m) & joined
 
     return _first_placeable(semantic, placeable, x, y, keep=in_ring)
 
