@@ -108,9 +108,12 @@ class _Ranked(_Relaxing):
         self, policy: RelaxationPolicy, context: PlanContext, rows: np.ndarray, d_robot_m: float
     ) -> Choice:
         considered = policy.ranked(rows, context.goal_xy_m, self.scoring)
-        if math.isinf(d_robot_m):  # no plan at all: the best one
+        shortening = policy.first_that_shortens(context, considered, d_robot_m)
+        if shortening is None and math.isinf(d_robot_m):
+            # no plan at all, and none through any of the best few: the best one (getting
+            # anywhere may take two relaxations, one crossing and then the next)
             return considered[0].candidate, considered
-        return policy.first_that_shortens(context, considered, d_robot_m), considered
+        return shortening, considered
 
 
 class Reactive(_Ranked):

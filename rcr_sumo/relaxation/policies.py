@@ -21,14 +21,17 @@ relaxed for the episode. Each decision is kept, with the trigger's distances and
 candidate's scores, for the logs.
 
 Which candidate: the paper relaxes the best-scoring one and plans "a new task plan that
-passes through the relaxed constraint region". When there is no plan at all, that is what
-happens here: the best one is relaxed (getting anywhere may take two relaxations, one
-crossing and then the next). When there is a plan but a long one, a relaxation that does
-not shorten it would be a violation for nothing, so the best ``trial_candidates`` are tried in rank
-order and the first that shortens the walk by ``min_gain_m`` is relaxed; if none does, the
-detour stands; a candidate counts only if the relaxed task's plan passes through it
-(relaxing a lawn whose edge the unchanged route brushes would be a violation for a corner
-cut). Candidates found useless are not tried again until the agent has moved a few
+passes through the relaxed constraint region". Here the best ``trial_candidates`` are tried
+in rank order and the first whose relaxation gives a plan through it that shortens the walk
+by ``min_gain_m`` is relaxed (with no plan at all: any plan through it); a candidate the
+plan would only brush is no use (relaxing a lawn whose edge the unchanged route touches
+would be a violation for a corner cut). With a plan, if none does, the detour stands: a
+relaxation that does not shorten it would be a violation for nothing. With no plan, if
+none does, the best one is relaxed (getting anywhere may take two relaxations, one
+crossing and then the next). Relaxing only the best when there was no plan, village's
+known-map pairs 1, 9 and 14 at ``304649e`` relaxed 50 crosswalks of similar score in the
+first step, one after another, none leading towards the goal, and ended with no plan.
+Candidates found useless are not tried again until the agent has moved a few
 metres, its map has grown, or the relaxed set has changed. ``random`` relaxes a random
 candidate either way (the baseline). Where the methods differ, the episode's
 :class:`~rcr_sumo.relaxation.methods.RelaxationMethod` answers.

@@ -120,7 +120,10 @@ def test_reactive_takes_a_crosswalk_within_d():
 
 # Crosswalks that lead nowhere (to a walled-off sidewalk) and a lawn that leads to the goal.
 def _useless_crosswalks_town():
-    pieces = [(Label.CROSSWALK, x, x + 4.0) for x in (10.0, 25.0, 40.0, 55.0, 70.0, 85.0)]
+    # twelve crosswalks, more than the candidates tried at once (trial_candidates, 5):
+    # ranked by commonsense alone, the lawn is not among the first few tried until most
+    # crosswalks have been relaxed
+    pieces = [(Label.CROSSWALK, x, x + 4.0) for x in np.arange(8.0, 90.0, 7.0)]
     smap = street(180, [*pieces, (Label.GRASS, 160.0, 170.0)])
     labels = smap.labels.copy()
     # Buildings cut the north sidewalk at x = 100 m: the crosswalks' side never reaches the goal.
@@ -137,6 +140,26 @@ def test_commonsense_only_fails_to_reach_a_far_goal_that_reactive_reaches():
     world, reactive, reached = _run(town, START, goal, max_relaxations=5)
     assert reached.status is NavigationStatus.REACHED
     assert _relaxed_labels(reactive) == ["grass"]
+
+
+def test_with_no_plan_a_crosswalk_that_leads_on_comes_before_a_better_scored_one():
+    # A wall across the north sidewalk at x [138, 140); the goal just east of it. The
+    # crosswalk whose centre is nearest the goal (x [132, 136)) lands west of the wall,
+    # nowhere; the one 1 m further (x [147, 151)) lands on the goal's side.
+    smap = street(180, [(Label.CROSSWALK, 132.0, 136.0), (Label.CROSSWALK, 147.0, 151.0)])
+    labels = smap.labels.copy()
+    labels[48:54, 276:280] = Label.BUILDING
+    town, goal = smap.with_labels(labels, smap.segments), (141.0, NORTH_Y_M)
+    # a threshold that lets the walk back from the far crosswalk (16 m) stand
+    world, policy, result = _run(town, START, goal, threshold_m=20.0)
+    assert result.status is NavigationStatus.REACHED
+    assert len(policy.decisions) == 1  # relaxing the best-scored first took two
+    first = policy.decisions[0]
+    assert math.isinf(first.d_robot_m)
+    best = first.candidates[0].candidate
+    assert best.label == "crosswalk" and best.centre_xy_m[0] == pytest.approx(134.0)
+    assert first.chosen.label == "crosswalk" and 147.0 <= first.chosen.centre_xy_m[0] <= 151.0
+    assert Label.ROAD not in set(world.visited_labels)
 
 
 @pytest.mark.slow
@@ -362,6 +385,9 @@ def test_a_crossing_priced_by_its_wait_makes_a_candidate_tried_in_vain_worth_try
     near, far = (navigator.transition_system.region_at(x, 21.0) for x in (42.0, 72.0))
     assert policy.relaxed[:1] == [near] and far in policy.relaxed
     assert policy.decisions[-1].time_s > 15.0  # relaxed once the wait had priced the near one
-    crossed = [p.x_m for p, label in zip(world.trace, world.visited_labels, strict=True)
-               if label == Label.CROSSWALK]
+    crossed = [
+        p.x_m
+        for p, label in zip(world.trace, world.visited_labels, strict=True)
+        if label == Label.CROSSWALK
+    ]
     assert crossed and min(crossed) >= 69.5
