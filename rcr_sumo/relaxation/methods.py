@@ -108,9 +108,11 @@ class _Ranked(_Relaxing):
         self, policy: RelaxationPolicy, context: PlanContext, rows: np.ndarray, d_robot_m: float
     ) -> Choice:
         considered = policy.ranked(rows, context.goal_xy_m, self.scoring)
+        if math.isinf(d_robot_m) and _relaxed_without_plan(policy) >= policy.trial_candidates:
+            return _opening_a_way(policy, context, rows, self.scoring), considered
         shortening = policy.first_that_shortens(context, considered, d_robot_m)
         if shortening is None and math.isinf(d_robot_m):
-            # no plan at all, and none through any of the best few: the best one (getting
+            # no plan at all, and none through any of those tried: the best one (getting
             # anywhere may take two relaxations, one crossing and then the next)
             return considered[0].candidate, considered
         return shortening, considered
@@ -132,6 +134,29 @@ class CommonsenseOnly(_Ranked):
     """``commonsense-only``: the paper's ablation ranking by S_c."""
 
     scoring = Scoring.COMMONSENSE_ONLY
+
+
+def _opening_a_way(policy, context, rows, scoring) -> Candidate:
+    """After ``trial_candidates`` relaxations in a row that gave no plan: the best-ranked
+    candidate that alone gives one, else the one nearest the goal (Eq. 3 alone). The
+    ranking kept choosing regions that lead nowhere: village's known-map pair 1 at
+    ``304649e`` (its goal on a patch of sidewalk among streets without any) relaxed 50
+    crosswalks in the first step, while only roads, one after another, lead there."""
+    every = policy.ranked(rows, context.goal_xy_m, scoring, every=True)
+    opening = policy.first_that_shortens(context, every, math.inf, len(every))
+    if opening is not None:
+        return opening
+    return min(every, key=lambda c: (c.d_constraint_m, c.candidate.region)).candidate
+
+
+def _relaxed_without_plan(policy: RelaxationPolicy) -> int:
+    """How many of the last relaxations were made with no plan at all, in a row."""
+    count = 0
+    for decision in reversed(policy.decisions):
+        if not math.isinf(decision.d_robot_m):
+            break
+        count += 1
+    return count
 
 
 METHOD_CLASSES: dict[str, type[RelaxationMethod]] = {

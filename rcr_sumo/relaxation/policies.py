@@ -253,9 +253,10 @@ class RelaxationPolicy:
         return relaxed_task
 
     def first_that_shortens(
-        self, context: PlanContext, ranked: list[ScoredCandidate], d_robot_m: float
+        self, context: PlanContext, ranked: list[ScoredCandidate], d_robot_m: float, limit=None
     ) -> Candidate | None:
-        """The best-ranked of the top candidates whose relaxation shortens the walk.
+        """The best-ranked of the top ``limit`` candidates (``trial_candidates``) whose
+        relaxation shortens the walk.
 
         A candidate the relaxed task's plan does not pass through is no use, and its grid
         path is not planned at all: on downtown 150 of 152 trials were such (the plan stayed
@@ -268,21 +269,11 @@ class RelaxationPolicy:
             candidate = scored.candidate
             if self._known_useless(candidate.region, x_m, y_m, state):
                 continue
-            if tried == self.trial_candidates:
+            if tried == (self.trial_candidates if limit is None else limit):
                 break
             tried += 1
-            task = self._task_with(candidate)
-            _, path = plan_route(
-                context.transition_system,
-                to_buchi(task),
-                context.start_region,
-                context.agent_xy_m,
-                context.goal_xy_m,
-                self.cost_map,
-                through_region=candidate.region,
-            )
-            found = path is not None and path.found
-            if found and path.priced_length_m < d_robot_m - self.min_gain_m:
+            length_m = _planned_through_m(context, self._task_with(candidate), candidate, self)
+            if length_m < d_robot_m - self.min_gain_m:
                 return candidate
             self._useless[candidate.region] = (x_m, y_m, state)
         return None
@@ -358,10 +349,10 @@ class RelaxationPolicy:
         return self._table[0][row]
 
     def ranked(
-        self, rows: np.ndarray, goal_xy_m: tuple[float, float], scoring: Scoring
+        self, rows: np.ndarray, goal_xy_m: tuple[float, float], scoring: Scoring, every=False
     ) -> list[ScoredCandidate]:
         """The best few candidates of ``rows`` by ``scoring``, best first (enough for the log
-        and the trials)."""
+        and the trials; ``every``: all of them)."""
         candidates, names, centres, s_c = self._table
         d_m, s_d, s_s, rank = score_arrays(
             centres[rows],
@@ -374,7 +365,7 @@ class RelaxationPolicy:
         )
         # only the top k are ordered: by (-rank, region name), as sorting them all would
         keep = CANDIDATES_KEPT_IN_LOG + self.trial_candidates + len(self._useless)
-        k = min(keep, rows.size)
+        k = rows.size if every else min(keep, rows.size)
         cutoff = np.partition(rank, rows.size - k)[rows.size - k]
         top = np.flatnonzero(rank >= cutoff)
         top = top[np.lexsort((names[rows[top]], -rank[top]))][:k]
@@ -436,3 +427,17 @@ def planned_distance_m(context: PlanContext) -> float:
     if not context.plan.found or context.path is None or not context.path.found:
         return math.inf
     return float(context.path.priced_length_m)
+
+
+def _planned_through_m(context: PlanContext, task: Formula, candidate: Candidate, policy) -> float:
+    """The priced length of the relaxed ``task``'s plan through ``candidate`` (inf: none)."""
+    _, path = plan_route(
+        context.transition_system,
+        to_buchi(task),
+        context.start_region,
+        context.agent_xy_m,
+        context.goal_xy_m,
+        policy.cost_map,
+        through_region=candidate.region,
+    )
+    return path.priced_length_m if path is not None and path.found else math.inf

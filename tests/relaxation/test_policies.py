@@ -162,6 +162,46 @@ def test_with_no_plan_a_crosswalk_that_leads_on_comes_before_a_better_scored_one
     assert Label.ROAD not in set(world.visited_labels)
 
 
+def test_a_goal_on_an_island_between_roads_is_reached_once_crosswalks_open_no_way():
+    # Twelve crosswalks at x [94, 148) of a 300 m street, and the goal on an island of
+    # sidewalk in the road east of them, at x [150, 156): only a road leads there. After
+    # five crosswalks in a row that gave no plan, every candidate is tried: the road
+    # around the island is the first that gives one (before: nine crosswalks first).
+    crosswalks = [(Label.CROSSWALK, x, x + 4.0) for x in 94.0 + 4.5 * np.arange(12)]
+    smap = street(300, crosswalks)
+    labels, segments = smap.labels.copy(), smap.segments.copy()
+    labels[40:44, 300:312] = Label.SIDEWALK
+    segments[40:44, 300:312] = segments.max() + 1
+    town = smap.with_labels(labels, segments)
+    world, policy, result = _run(town, START, (153.0, 21.0), max_relaxations=8)
+    assert result.status is NavigationStatus.REACHED
+    assert _relaxed_labels(policy) == ["crosswalk"] * 5 + ["road"]
+    assert all(math.isinf(d.d_robot_m) for d in policy.decisions)
+
+
+def test_a_goal_two_roads_away_is_reached_by_steering_for_it():
+    # As above, but the sidewalks end at x = 150 and the road beyond is two regions, split
+    # at x = 200 (and by region growing); the island (x [250, 256)) touches only the last,
+    # which touches no sidewalk. No single relaxation gives a plan: after five crosswalks
+    # in vain the candidate nearest the goal is relaxed, road after road, until one gives
+    # a plan (before, crosswalks until a road outranked them: more than eight).
+    crosswalks = [(Label.CROSSWALK, x, x + 4.0) for x in 94.0 + 4.5 * np.arange(12)]
+    smap = street(300, crosswalks)
+    labels, segments = smap.labels.copy(), smap.segments.copy()
+    labels[30:36, 300:] = labels[48:54, 300:] = Label.BUILDING
+    segments[30:36, 300:] = segments[48:54, 300:] = -1
+    segments[36:48, 400:] = segments.max() + 1
+    labels[40:44, 500:512] = Label.SIDEWALK
+    segments[40:44, 500:512] = segments.max() + 1
+    town = smap.with_labels(labels, segments)
+    world, policy, result = _run(town, START, (253.0, 21.0), max_relaxations=8)
+    assert result.status is NavigationStatus.REACHED
+    labels = _relaxed_labels(policy)
+    assert labels[:5] == ["crosswalk"] * 5 and set(labels[5:]) == {"road"}
+    roads_x_m = [d.chosen.centre_xy_m[0] for d in policy.decisions[5:]]
+    assert roads_x_m == sorted(roads_x_m) and roads_x_m[-1] > 200.0  # each nearer the goal
+
+
 @pytest.mark.slow
 def test_random_relaxes_reproducibly_by_seed():
     town = street(100, CROSSWALK_AHEAD)
