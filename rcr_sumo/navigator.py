@@ -148,6 +148,14 @@ class NavigationResult:
     tasks: tuple[Formula, ...] = ()  # every task planned for, in order
 
 
+def _road_priced(config: NavigatorConfig, free_labels: np.ndarray) -> NavigatorConfig:
+    """The config the planner works with: ``relaxed_road_cost`` at 1 where the first task
+    lets the agent on roads anyway (full relaxation: no road of it is relaxed)."""
+    if Label.ROAD not in free_labels or config.cost_map.relaxed_road_cost == 1.0:
+        return config
+    return replace(config, cost_map=replace(config.cost_map, relaxed_road_cost=1.0))
+
+
 def _free_labels(task: Formula) -> np.ndarray:
     """The walkable labels the task never constrains (their class proposition occurs in it
     only positively, or not at all): newly seen cells of these cannot break a plan."""
@@ -210,7 +218,8 @@ class Navigator:
         free = _free_labels(self._tracker.task)
         self._schedule = ReplanSchedule(config, agent_map, world.ground_map, free)
         standing = _standing_obstacles(config)
-        self._planner = Planner(agent_map, self.goal_xy_m, config, standing, self._tracker)
+        planning = _road_priced(config, free)
+        self._planner = Planner(agent_map, self.goal_xy_m, planning, standing, self._tracker)
         self._odometer = Odometer()
         self._guard = CrossingGuard(world, agent_map, config.crossing, config.dwa)
         self._reason = ""  # why the plan failed or the task broke ("" while running)

@@ -51,12 +51,21 @@ class CostMapConfig:
     # downtown's unknown map, 15 pairs, success 60 -> 93% and time-outs 6 -> 1, road metres
     # 5.9 -> 7.5 an episode (README "Exploring an unknown town")
     unseen_cost: float = 2.0
+    # A metre of grid path on road costs this many metres, where the task forbids roads
+    # (the navigator leaves it at 1 for a task that allows them: full relaxation): the
+    # path crosses a relaxed road the short way and runs along it only where that saves
+    # as much. The walk's length (d_robot, the trials) is still counted in plain metres.
+    # At 1 (the paper: a relaxed region is as good as a sidewalk) paths ran 20-43 m along
+    # relaxed roads on town10hd, lines the crossing guard never saw clear of cars (kerb
+    # time-outs of the known-map reactive pairs 48, 56 and 84 at 377e37f).
+    relaxed_road_cost: float = 3.0
 
     def __post_init__(self) -> None:
         require_positive(self, "robot_radius_m")
         require_non_negative(self, "inflation_cost", "start_snap_m")
-        require_finite(self, "unseen_cost")
+        require_finite(self, "unseen_cost", "relaxed_road_cost")
         require(self, "unseen_cost", self.unseen_cost >= 1, "a number >= 1")
+        require(self, "relaxed_road_cost", self.relaxed_road_cost >= 1, "a number >= 1")
 
 
 @dataclass(frozen=True)
@@ -75,6 +84,8 @@ class Corridor:
     # what a metre costs over 1 in the cells of priced regions (the transition system's
     # region_prices; None: no region is priced)
     surcharge: np.ndarray | None = None
+    # the road cells, where a metre costs relaxed_road_cost (None: roads are not priced)
+    priced_road: np.ndarray | None = None
 
     def window_cells(self, x_m, y_m):
         """(row, col) window indices of points, and whether they are inside the window."""
@@ -102,6 +113,13 @@ class Corridor:
             return np.zeros(np.shape(x_m), bool)
         row, col, inside = self.window_cells(x_m, y_m)
         return inside & self.unseen[row, col]
+
+    def road_at(self, x_m, y_m) -> np.ndarray:
+        """True where a point (arrays fine) lies on a priced road cell."""
+        if self.priced_road is None:
+            return np.zeros(np.shape(x_m), bool)
+        row, col, inside = self.window_cells(x_m, y_m)
+        return inside & self.priced_road[row, col]
 
     def surcharge_at(self, x_m, y_m) -> np.ndarray:
         """What a metre at points (arrays fine) costs over 1 for their regions' prices."""
@@ -202,6 +220,10 @@ def build_corridor(
             radius_m + config.robot_radius_m,
         )
     cost = _inflated_cost(allowed, smap.resolution_m, config)
+    road = None
+    if config.relaxed_road_cost != 1.0:
+        road = allowed & (smap.labels[row0 : row0 + h, col0 : col0 + w] == Label.ROAD)
+        cost = np.where(road, cost * config.relaxed_road_cost, cost)
     unseen = _unseen_cells(region_map, region_indices, row0, col0, (h, w))
     if unseen is not None and config.unseen_cost != 1.0:
         cost = np.where(unseen, cost * config.unseen_cost, cost)
@@ -218,6 +240,7 @@ def build_corridor(
         unseen,
         config.unseen_cost,
         surcharge,
+        road if road is not None and road.any() else None,
     )
 
 
@@ -349,7 +372,7 @@ def plan_global_path(
     )
     window_rc = window_of_local[local_path]
     raw_xy = _window_to_xy(corridor, window_rc)
-    smoothed = _shortcut(corridor, raw_xy, corridor.cost[window_rc[:, 0], window_rc[:, 1]])
+    smoothed = _shortcut(corridor, raw_xy, window_rc)
     return GlobalPath(
         True, raw_xy_m=raw_xy, smoothed_xy_m=smoothed, cost=total_cost, corridor=corridor
     )
@@ -453,20 +476,29 @@ def _corners(xy: np.ndarray) -> np.ndarray:
     return np.concatenate([[0], np.flatnonzero(turn) + 1, [len(xy) - 1]])
 
 
-def _shortcut(corridor: Corridor, raw_xy: np.ndarray, raw_cost: np.ndarray) -> np.ndarray:
-    """Greedy line-of-sight shortcutting over the raw path's corners.
+def _shortcut(corridor: Corridor, raw_xy: np.ndarray, window_rc: np.ndarray) -> np.ndarray:
+    """Greedy line-of-sight shortcutting over the raw path's corners (cells ``window_rc``).
 
     From each kept point, jump to the farthest of the next ``_SHORTCUT_WINDOW`` corners it
     can see. A shortcut counts as seen only if every cell it crosses is in the corridor and
     no costlier than the costliest raw cell it replaces, so it never cuts closer to an
-    obstacle than the raw path did. All candidates of one jump are tested in one numpy pass.
+    obstacle than the raw path did, and, where roads are priced, if it runs no further on
+    road than the raw path it replaces (else it would cut back across the road the raw
+    path crossed the short way). All candidates of one jump are tested in one numpy pass.
     """
+    raw_cost = corridor.cost[window_rc[:, 0], window_rc[:, 1]]
+    road_m = None
+    if corridor.priced_road is not None:
+        on_road = corridor.priced_road[window_rc[:, 0], window_rc[:, 1]]
+        steps_m = np.hypot(*np.diff(raw_xy, axis=0).T)
+        # a step counts as on road where it ends on road: cumulative road metres per cell
+        road_m = np.concatenate([[0.0], np.cumsum(steps_m * on_road[1:])])
     corners = _corners(raw_xy)
     kept = [0]
     i = 0
     while i < len(corners) - 1:
         candidates = np.arange(i + 1, min(len(corners), i + 1 + _SHORTCUT_WINDOW))
-        visible = _visible_from(corridor, raw_xy, raw_cost, corners, i, candidates)
+        visible = _visible_from(corridor, raw_xy, raw_cost, corners, i, candidates, road_m)
         i = int(candidates[np.flatnonzero(visible)[-1]]) if visible.any() else i + 1
         kept.append(i)
     return raw_xy[corners[kept]]
@@ -475,8 +507,9 @@ def _shortcut(corridor: Corridor, raw_xy: np.ndarray, raw_cost: np.ndarray) -> n
 _SHORTCUT_WINDOW = 48
 
 
-def _visible_from(corridor, raw_xy, raw_cost, corners, i, candidates) -> np.ndarray:
-    """Which candidate corners the straight line from corner ``i`` reaches acceptably."""
+def _visible_from(corridor, raw_xy, raw_cost, corners, i, candidates, road_m=None) -> np.ndarray:
+    """Which candidate corners the straight line from corner ``i`` reaches acceptably
+    (``road_m``: the raw path's cumulative metres on priced road, or None)."""
     a = raw_xy[corners[i]]
     ends = raw_xy[corners[candidates]]
     lengths = np.hypot(ends[:, 0] - a[0], ends[:, 1] - a[1])
@@ -490,4 +523,10 @@ def _visible_from(corridor, raw_xy, raw_cost, corners, i, candidates) -> np.ndar
     # The costliest raw cell between corner i and each candidate.
     stretch = np.maximum.accumulate(raw_cost[corners[i] : corners[candidates[-1]] + 1])
     allowed = stretch[corners[candidates] - corners[i]]
-    return worst <= allowed + 1e-9
+    visible = worst <= allowed + 1e-9
+    if road_m is not None:
+        piece_m = lengths / (counts - 1)
+        on_road_m = np.add.reduceat(corridor.road_at(x, y).astype(float), starts) * piece_m
+        raw_road_m = road_m[corners[candidates]] - road_m[corners[i]]
+        visible &= on_road_m <= raw_road_m + corridor.resolution_m
+    return visible

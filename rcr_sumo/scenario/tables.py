@@ -90,7 +90,8 @@ class AgentTable:
 
 @dataclass(frozen=True)
 class EndpointSampling:
-    """Start and goal drawn on sidewalks by (seed, episode number), this far apart."""
+    """Start and goal drawn on sidewalks by (seed, episode number), this far apart and
+    joined by walkable ground (:func:`rcr_sumo.scenario.model.sample_start_goal`)."""
 
     seed: int = 0  # with the episode number: the same pair for the same episode
     min_distance_m: float = 50.0  # start and goal lie this far apart (a straight line) ...

@@ -96,6 +96,21 @@ def test_only_without_crosswalk_and_lawn_is_a_road_relaxed():
     assert Label.ROAD in set(world.visited_labels)
 
 
+def test_a_relaxed_road_is_crossed_the_short_way_unless_roads_are_allowed():
+    # the goal across the street, 43 m east, no crosswalk: reactive relaxes the road
+    def road_m(method, relaxed_road_cost):
+        cost_map = CostMapConfig(relaxed_road_cost=relaxed_road_cost)
+        config = NavigatorConfig(sensor=SensorConfig(full=True), cost_map=cost_map)
+        world, _, result = _run(street(100, []), START, GOAL_ACROSS, method, config=config)
+        assert result.status is NavigationStatus.REACHED
+        steps_on_road = sum(label == Label.ROAD for label in world.visited_labels)
+        return steps_on_road * world.config.dt_s * config.dwa.max_speed_mps  # at most
+
+    priced, plain = road_m("reactive", 3.0), road_m("reactive", 1.0)
+    assert priced < 10.0 < 20.0 < plain  # across the 6 m street, not along it to the goal
+    assert road_m("full", 3.0) == road_m("full", 1.0)  # a task that allows roads: unpriced
+
+
 # A lawn crosses the street next to the goal; a crosswalk either far away or close by.
 LAWN = (Label.GRASS, 110.0, 120.0)
 GOAL_BY_LAWN = (116.0, NORTH_Y_M)
