@@ -276,7 +276,8 @@ class RelaxationPolicy:
             if length_m < d_robot_m - self.min_gain_m:
                 return candidate
             self._useless[candidate.region] = (x_m, y_m, state)
-        return None
+        joint = [scored.candidate for scored in ranked[: self.trial_candidates]]
+        return _first_on_joint_plan(self, context, joint, d_robot_m, (x_m, y_m, state))
 
     def _known_useless(self, region: str, x_m: float, y_m: float, state: tuple) -> bool:
         """Whether ``region`` was tried nearby in vain, with the same relaxations and the
@@ -441,3 +442,34 @@ def _planned_through_m(context: PlanContext, task: Formula, candidate: Candidate
         through_region=candidate.region,
     )
     return path.priced_length_m if path is not None and path.found else math.inf
+
+
+def _first_on_joint_plan(policy, context, candidates, d_robot_m, where) -> Candidate | None:
+    """Of ``candidates`` (none of which shortens the walk alone), the first the plan passes
+    through when all of them are relaxed together, if that plan shortens the walk; else
+    None. A way that takes two relaxations (a junction's crosswalks, one after the other)
+    opens one at a time so: on village's pair 2 at ``304649e`` each of a junction's
+    crosswalks alone gave no plan, and the agent followed a plan across the unseen end of a
+    main road instead, 400 m away from its goal."""
+    x_m, y_m, state = where
+    key = "together: " + " ".join(candidate.region for candidate in candidates)
+    if len(candidates) < 2 or policy._known_useless(key, x_m, y_m, state):
+        return None
+    relaxed = {label: list(names) for label, names in policy._relaxed_by_label.items()}
+    for candidate in candidates:
+        relaxed.setdefault(candidate.label, []).append(candidate.region)
+    plan, path = plan_route(
+        context.transition_system,
+        to_buchi(relax_regions(policy.original_task, relaxed)),
+        context.start_region,
+        context.agent_xy_m,
+        context.goal_xy_m,
+        policy.cost_map,
+    )
+    if path is not None and path.found and path.priced_length_m < d_robot_m - policy.min_gain_m:
+        by_region = {candidate.region: candidate for candidate in candidates}
+        for region in plan.regions:
+            if region in by_region:
+                return by_region[region]
+    policy._useless[key] = (x_m, y_m, state)
+    return None

@@ -9,7 +9,7 @@ import pytest
 
 from rcr_sumo.errors import ConfigError, InputError
 from rcr_sumo.ltl import parse, to_buchi
-from rcr_sumo.maps.semantic_map import Label
+from rcr_sumo.maps.semantic_map import Label, SemanticMap
 from rcr_sumo.navigator import NavigationStatus, Navigator, NavigatorConfig
 from rcr_sumo.planning.global_path import CostMapConfig
 from rcr_sumo.planning.route import plan_route
@@ -23,6 +23,7 @@ from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.kinematic import KinematicWorld
 from rcr_sumo.sim.perception import SensorConfig
 from tests.relaxation.towns import NORTH_Y_M, SOUTH_Y_M, street
+from tests.sim.towns import _fill
 
 SIDEWALKS_ONLY = parse("F goal & G(!road & !crosswalk & !grass)")
 FULL_VIEW = NavigatorConfig(sensor=SensorConfig(full=True))
@@ -109,6 +110,42 @@ def test_a_relaxed_road_is_crossed_the_short_way_unless_roads_are_allowed():
     priced, plain = road_m("reactive", 3.0), road_m("reactive", 1.0)
     assert priced < 10.0 < 20.0 < plain  # across the 6 m street, not along it to the goal
     assert road_m("full", 3.0) == road_m("full", 1.0)  # a task that allows roads: unpriced
+
+
+def _two_streets_town() -> SemanticMap:
+    """Two streets (y [8, 14) and [17, 23)) between three sidewalks, a crosswalk on each
+    (x [20, 24) and [30, 34)); the middle sidewalk ends at a wall at x = 100, the outer
+    two meet on a plaza beyond the streets' end (x >= 108)."""
+    labels = np.full((60, 240), Label.BUILDING, np.uint8)
+    segments = np.full((60, 240), -1, np.int32)
+    for segment, (label, x0, x1, y0, y1) in enumerate(
+        [
+            (Label.SIDEWALK, 0, 120, 5, 8),
+            (Label.ROAD, 0, 20, 8, 14),
+            (Label.CROSSWALK, 20, 24, 8, 14),
+            (Label.ROAD, 24, 108, 8, 14),
+            (Label.SIDEWALK, 0, 100, 14, 17),
+            (Label.ROAD, 0, 30, 17, 23),
+            (Label.CROSSWALK, 30, 34, 17, 23),
+            (Label.ROAD, 34, 108, 17, 23),
+            (Label.SIDEWALK, 0, 120, 23, 26),
+            (Label.SIDEWALK, 108, 120, 8, 23),
+        ]
+    ):
+        _fill(labels, segments, label, segment, x0, x1, y0, y1)
+    return SemanticMap(labels, 0.5, (0.0, 0.0), {"net": "two streets"}, segments)
+
+
+def test_a_way_over_two_crosswalks_opens_one_relaxation_at_a_time():
+    # From the south sidewalk to the north one: round by the plaza 219 m, over both
+    # crosswalks 60 m. Neither crosswalk alone shortens the walk (the middle sidewalk ends
+    # at a wall), both together do: the first on that plan is relaxed, then the second.
+    world, policy, result = _run(_two_streets_town(), (5.0, 6.5), (10.0, 24.5))
+    assert result.status is NavigationStatus.REACHED
+    assert [d.chosen.centre_xy_m[0] for d in policy.decisions] == pytest.approx([22.0, 32.0])
+    assert not math.isinf(policy.decisions[0].d_robot_m)  # the plaza's way was a plan
+    assert Label.ROAD not in set(world.visited_labels)
+    assert len(world.visited_labels) * world.config.dt_s < 120.0  # not round the plaza
 
 
 # A lawn crosses the street next to the goal; a crosswalk either far away or close by.
