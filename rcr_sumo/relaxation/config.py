@@ -71,6 +71,13 @@ class RelaxationConfig:
     # these classes are relaxed, and a road waits for a detour the agent can see. No effect
     # at unseen_cost = 1 (the paper's reading); every class: Eq. 2 alone decides.
     relax_out_of_sight: tuple[str, ...] = ("crosswalk", "grass")
+    # A plan left longer than this many times d_min that none of the best-ranked candidates
+    # shortens, alone or together, is a detour the ranking cannot open: the first region off
+    # limits on the plan that ignores the constraints is relaxed (if it shortens the walk).
+    # inf: never (the detour stands). On village's known map at a1a031a, six of the first
+    # 60 pairs planned sidewalk detours of 860-1430 m (1.9-4.7 times d_min) and walked them
+    # to the time limit.
+    long_detour_ratio: float = 1.5
 
     def __post_init__(self) -> None:
         if is_plugin_name(self.method):
@@ -94,6 +101,7 @@ class RelaxationConfig:
         require_integer(self, "seed")
         require_integer(self, "max_relaxations", minimum=1)
         require_finite(self, "manhattan_angle_deg")
+        require(self, "long_detour_ratio", self.long_detour_ratio >= 1, "a number >= 1")
         classes = {label.key for label in Label}
         require(
             self,

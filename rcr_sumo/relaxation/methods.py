@@ -9,7 +9,8 @@ methods differ, the method's class answers:
 - which candidate, once the trigger fires: ``random`` a uniformly random one (seeded);
   ``reactive``, ``distance-only`` and ``commonsense-only`` rank the candidates by S_s, S_d
   or S_c (Eqs. 3-5) and, when there is a plan, take the best-ranked one that shortens the
-  walk (none when none does); without a plan, the best-ranked one.
+  walk (none when none does, unless the plan is a long detour: then the first region off
+  limits on the constraint-free plan); without a plan, the best-ranked one.
 
 :data:`METHOD_CLASSES` maps each method's name to its class.
 """
@@ -25,7 +26,7 @@ import numpy as np
 
 from rcr_sumo.ltl import Formula
 from rcr_sumo.relaxation.rewrite import drop_constraints
-from rcr_sumo.relaxation.scores import Scoring
+from rcr_sumo.relaxation.scores import Scoring, manhattan_m
 
 if TYPE_CHECKING:  # for annotations only: the config (and the CLI) import this module
     from rcr_sumo.planning.task_policy import PlanContext
@@ -115,6 +116,11 @@ class _Ranked(_Relaxing):
             # no plan at all, and none through any of those tried: the best one (getting
             # anywhere may take two relaxations, one crossing and then the next)
             return considered[0].candidate, considered
+        if shortening is None and _long_detour(policy, context, d_robot_m):
+            # imported here: the policies module imports the config, which imports this one
+            from rcr_sumo.relaxation.policies import first_on_free_plan
+
+            shortening = first_on_free_plan(policy, context, rows, d_robot_m)
         return shortening, considered
 
 
@@ -147,6 +153,13 @@ def _opening_a_way(policy, context, rows, scoring) -> Candidate:
     if opening is not None:
         return opening
     return min(every, key=lambda c: (c.d_constraint_m, c.candidate.region)).candidate
+
+
+def _long_detour(policy: RelaxationPolicy, context: PlanContext, d_robot_m: float) -> bool:
+    """Whether the plan left is longer than ``long_detour_ratio`` times Eq. 2's d_min."""
+    config = policy.config
+    d_min_m = manhattan_m(context.agent_xy_m, context.goal_xy_m, config.manhattan_angle_rad)
+    return d_robot_m > config.long_detour_ratio * d_min_m
 
 
 def _relaxed_without_plan(policy: RelaxationPolicy) -> int:

@@ -53,7 +53,7 @@ from rcr_sumo.planning.route import plan_route
 from rcr_sumo.planning.task_policy import PlanContext
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.relaxation.plugins import method_class
-from rcr_sumo.relaxation.rewrite import negative_occurrences, relax_regions
+from rcr_sumo.relaxation.rewrite import drop_constraints, negative_occurrences, relax_regions
 from rcr_sumo.relaxation.scores import (
     Candidate,
     ScoredCandidate,
@@ -472,4 +472,42 @@ def _first_on_joint_plan(policy, context, candidates, d_robot_m, where) -> Candi
             if region in by_region:
                 return by_region[region]
     policy._useless[key] = (x_m, y_m, state)
+    return None
+
+
+def first_on_free_plan(policy, context: PlanContext, rows: np.ndarray, d_robot_m: float):
+    """The first region off limits on the plan that ignores the task's constraints (full
+    relaxation's plan from here, roads at ``relaxed_road_cost`` as for every plan), if it
+    is one of the candidate ``rows`` and that plan shortens the walk; else None.
+
+    The last resort for a long detour that none of the best-ranked candidates shortens,
+    alone or together: on village's known map at ``a1a031a`` six of the first 60 pairs
+    planned sidewalk detours of 860-1430 m (1.9-4.7 times d_min) and walked them to the
+    time limit, every road ranked below the frontier's many crosswalks, more than the
+    trials get through before the agent has walked far enough to try the first again.
+    Remembered like a single trial (not tried again nearby with nothing changed).
+    """
+    x_m, y_m = context.agent_xy_m
+    where = (x_m, y_m, (len(policy.relaxed), dict(context.transition_system.region_prices)))
+    key = "free plan"
+    if policy._known_useless(key, *where):
+        return None
+    constrained = set(constrained_classes(policy.original_task))
+    plan, path = plan_route(
+        context.transition_system,
+        to_buchi(drop_constraints(policy.original_task, constrained)),
+        context.start_region,
+        context.agent_xy_m,
+        context.goal_xy_m,
+        policy.cost_map,
+    )
+    if path is not None and path.found and path.priced_length_m < d_robot_m - policy.min_gain_m:
+        by_region = {c.region: c for c in (policy.candidate(int(row)) for row in rows)}
+        relaxed = set(policy.relaxed)
+        for region in plan.regions:
+            if region in by_region:
+                return by_region[region]
+            if region not in relaxed and context.transition_system.props(region) & constrained:
+                break  # the first region off limits is no candidate (out of sight)
+    policy._useless[key] = where
     return None

@@ -148,6 +148,47 @@ def test_a_way_over_two_crosswalks_opens_one_relaxation_at_a_time():
     assert len(world.visited_labels) * world.config.dt_s < 120.0  # not round the plaza
 
 
+def _detour_town() -> SemanticMap:
+    """``street(200, [])`` (road y [18, 24), no crosswalk) whose two sidewalks meet on a
+    plaza at its east end (x >= 190), and a side street to the south (road y [9, 15)) with
+    40 crosswalks (x 8-187) that each lead to a walled-in pocket of sidewalk."""
+    smap = street(200, [])
+    labels, segments = smap.labels.copy(), smap.segments.copy()
+    segment = int(segments.max()) + 1
+    _fill(labels, segments, Label.SIDEWALK, segment, 190, 200, 18, 24)
+    x = 0.0
+    for x0 in np.arange(8.0, 188.0, 4.5):
+        _fill(labels, segments, Label.ROAD, segment + 1, x, x0, 9, 15)
+        _fill(labels, segments, Label.CROSSWALK, segment + 2, x0, x0 + 3, 9, 15)
+        _fill(labels, segments, Label.SIDEWALK, segment + 3, x0, x0 + 3, 6, 9)
+        segment, x = segment + 3, x0 + 3
+    _fill(labels, segments, Label.ROAD, segment + 1, x, 200, 9, 15)
+    return SemanticMap(labels, smap.resolution_m, (0.0, 0.0), {"net": "detour"}, segments)
+
+
+@pytest.mark.parametrize("ratio", [1.5, math.inf])
+def test_a_long_detour_no_ranked_candidate_shortens_opens_by_the_free_plan(ratio):
+    # The goal across the street from the start; the only sidewalk way is round the plaza
+    # (about 380 m). Eq. 5's w at 0.5 weighs a metre as little as the paper's w does on a
+    # 1.5 km town (village): every crosswalk ranks above every road, and the 40 crosswalks
+    # lead nowhere, more than the trials get through (5 a check) before the agent has
+    # walked far enough to try the first ones again. With the last resort the road is
+    # relaxed at once and crossed; without it, the detour stands.
+    world, policy, result = _run(
+        _detour_town(), (3.0, SOUTH_Y_M), (6.0, NORTH_Y_M), max_steps=4000,
+        long_detour_ratio=ratio, weight=0.5,
+    )
+    assert result.status is NavigationStatus.REACHED
+    if ratio == math.inf:
+        assert policy.decisions == [] and Label.ROAD not in set(world.visited_labels)
+        assert result.time_s > 250.0
+    else:
+        assert _relaxed_labels(policy) == ["road"]
+        ranked = policy.decisions[0].candidates
+        assert {c.candidate.label for c in ranked} == {"crosswalk"}  # the road ranked below
+        assert result.time_s < 20.0
+
+
 # A lawn crosses the street next to the goal; a crosswalk either far away or close by.
 LAWN = (Label.GRASS, 110.0, 120.0)
 GOAL_BY_LAWN = (116.0, NORTH_Y_M)
