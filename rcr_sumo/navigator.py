@@ -99,6 +99,12 @@ class NavigatorConfig:
     # the policy sees the path left this often between plans (the trigger fires as the
     # agent moves, e.g. when a detour turns out longer than the straight line allows)
     trigger_check_interval_s: float = 2.0
+    # an agent that has stayed within stuck_radius_m this long, nothing holding it at a
+    # kerb, replans from where it stands: on a known map nothing else replans, and a DWA
+    # that overshot the narrow mouth of a crosswalk circled 0.5 m from it for 554 s
+    # (village-known reactive 57 at a1a031a; its path's next point lay past a road corner)
+    stuck_replan_s: float = 10.0
+    stuck_radius_m: float = 1.0  # not moving: staying within this distance of a point
     # the DWA predicts the vehicles a world can route along their routes (False: along
     # their velocities, as it did before routes existed)
     dwa_vehicle_routes: bool = True
@@ -114,6 +120,8 @@ class NavigatorConfig:
             "path_watch_m",
             "periodic_replan_s",
             "trigger_check_interval_s",
+            "stuck_replan_s",
+            "stuck_radius_m",
         )
         require_non_negative(
             self,
@@ -304,6 +312,7 @@ class Navigator:
             command = self._stop_command()
         if self._planner.note_kerb_wait(self.world.time_s, self._guard.decision):
             self._schedule.replan_soon()  # a crossing that held the agent long was priced
+        self._schedule.note_progress(self.world.time_s, pose, bool(self._guard.waiting))
         self.world.apply_command(command.speed_mps, command.yaw_rate_radps)
         self.world.step()
         return StepReport(
@@ -345,11 +354,9 @@ class Navigator:
         return self.policy is not None and due
 
     def _check_trigger(self, pose) -> bool:
-        """Show the policy the current plan with the path left from here (no replan).
-
-        The policy's ``d_robot`` is the context path's length, so trimming the walked part
-        is all it needs. A revised task is planned for at once; True if that happened.
-        """
+        """Show the policy the current plan with the path left from here (no replan: its
+        ``d_robot`` is the context path's length, so trimming the walked part is all it
+        needs). A revised task is planned for at once; True if that happened."""
         self._schedule.trigger_checked(self.world.time_s)
         path = self._planner.path
         left = replace(path, smoothed_xy_m=remaining_path(path.smoothed_xy_m, (pose.x_m, pose.y_m)))

@@ -7,7 +7,8 @@ constrains. A contradiction close to the agent replans at once, a farther one af
 the last plan. Ground that only confirms the plan (a sidewalk where the optimistic map
 assumed one could walk) waits for the periodic replan (``periodic_replan_s``), which picks up
 shortcuts. Between plans the policy is shown the plan again every
-``trigger_check_interval_s``.
+``trigger_check_interval_s``. An agent that has not moved for ``stuck_replan_s`` while
+nothing held it at a kerb replans from where it stands.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ class ScheduleSettings(Protocol):
     path_watch_m: float
     periodic_replan_s: float
     trigger_check_interval_s: float
+    stuck_replan_s: float
+    stuck_radius_m: float
 
 
 class ReplanSchedule:
@@ -57,6 +60,8 @@ class ReplanSchedule:
         self.planned_at_s = -math.inf
         self.due_s: float | None = None  # when unplanned map changes are to be replanned for
         self._trigger_checked_s = -math.inf  # when the policy last saw the plan
+        # (time [s], x [m], y [m]) since when the agent has stayed near that point, unheld
+        self._still_since: tuple[float, float, float] | None = None
 
     def new_task(self, free_labels: np.ndarray) -> None:
         """The task changed: replan at the next step, judging new ground by its labels."""
@@ -71,6 +76,20 @@ class ReplanSchedule:
         if self._task_changed or not has_path:
             return True
         return self.due_s is not None and time_s >= self.due_s
+
+    def note_progress(self, time_s: float, pose, held: bool) -> None:
+        """Replan at the next step once the agent has stayed within ``stuck_radius_m`` for
+        ``stuck_replan_s`` while nothing held it (``held``: waiting at a kerb)."""
+        still = self._still_since
+        cfg = self.settings
+        moved = still is None or math.hypot(pose.x_m - still[1], pose.y_m - still[2]) > (
+            cfg.stuck_radius_m
+        )
+        if held or moved:
+            self._still_since = (time_s, pose.x_m, pose.y_m)
+        elif time_s - still[0] >= cfg.stuck_replan_s:
+            self.due_s = -math.inf
+            self._still_since = (time_s, pose.x_m, pose.y_m)
 
     def planned(self, time_s: float) -> None:
         """A replan was made at ``time_s``: nothing is due until new ground is seen."""

@@ -9,6 +9,7 @@ from rcr_sumo.maps.semantic_map import Label
 from rcr_sumo.navigation.replan_schedule import ReplanSchedule
 from rcr_sumo.navigator import NavigatorConfig
 from rcr_sumo.planning.global_path import Corridor, GlobalPath
+from rcr_sumo.sim.interface import Pose
 from rcr_sumo.sim.perception import AgentMap, Observation
 from tests.sim.towns import RESOLUTION_M, open_field
 
@@ -102,3 +103,34 @@ def test_the_policy_sees_the_plan_every_trigger_interval_while_there_is_a_path()
     assert schedule.trigger_due(PLANNED_S + interval_s - 1e-9, path)
     assert not schedule.trigger_due(PLANNED_S + 2 * interval_s, None)
     assert not schedule.trigger_due(PLANNED_S + 2 * interval_s, GlobalPath(False, "blocked"))
+
+
+def _stand(schedule, poses, held=False, start_s=PLANNED_S, dt_s=0.1):
+    """Feed the schedule one pose a step; the times at which a replan fell due."""
+    due_at = []
+    for step, (x_m, y_m) in enumerate(poses):
+        time_s = start_s + step * dt_s
+        schedule.note_progress(time_s, Pose(x_m, y_m, 0.0), held)
+        if schedule.replan_due(time_s, has_path=True):
+            due_at.append(round(time_s, 1))
+            schedule.planned(time_s)
+    return due_at
+
+
+def test_an_agent_circling_on_the_spot_unheld_replans_every_stuck_replan_s():
+    _, _, schedule, _ = _world()
+    # circling 0.1 m round a point for 25 s (the DWA before a crosswalk's mouth)
+    angles = np.arange(250) * 0.15
+    poses = np.stack([5.0 + 0.1 * np.cos(angles), Y_M + 0.1 * np.sin(angles)], axis=1)
+    assert _stand(schedule, poses) == [
+        pytest.approx(PLANNED_S + CONFIG.stuck_replan_s),
+        pytest.approx(PLANNED_S + 2 * CONFIG.stuck_replan_s),
+    ]
+
+
+def test_an_agent_held_at_a_kerb_or_walking_does_not_replan_for_standing_still():
+    _, _, schedule, _ = _world()
+    still = [(5.0, Y_M)] * 250
+    assert _stand(schedule, still, held=True) == []
+    walking = [(5.0 + 0.14 * step, Y_M) for step in range(250)]
+    assert _stand(schedule, walking, start_s=PLANNED_S + 30.0) == []
