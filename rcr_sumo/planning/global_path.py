@@ -155,6 +155,15 @@ class GlobalPath:
         return float(pieces_m[self.corridor.unseen_at(points[:, 0], points[:, 1])].sum())
 
     @property
+    def road_m(self) -> float:
+        """How much of the path runs on priced road (0 where roads are not priced)."""
+        corridor = self.corridor
+        if corridor is None or corridor.priced_road is None or len(self.smoothed_xy_m) < 2:
+            return 0.0
+        points, pieces_m = _midpoints(self.smoothed_xy_m, corridor.resolution_m / 2)
+        return float(pieces_m[corridor.road_at(points[:, 0], points[:, 1])].sum())
+
+    @property
     def priced_length_m(self) -> float:
         """The length with each unseen metre at the corridor's ``unseen_cost`` and each metre
         in a priced region at its price: what the trigger compares (equal to ``length_m``

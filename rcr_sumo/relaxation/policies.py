@@ -478,7 +478,9 @@ def _first_on_joint_plan(policy, context, candidates, d_robot_m, where) -> Candi
 def first_on_free_plan(policy, context: PlanContext, rows: np.ndarray, d_robot_m: float):
     """The first region off limits on the plan that ignores the task's constraints (full
     relaxation's plan from here, roads at ``relaxed_road_cost`` as for every plan), if it
-    is one of the candidate ``rows`` and that plan shortens the walk; else None.
+    is one of the candidate ``rows`` and that plan shortens the walk with its road metres
+    at ``relaxed_road_cost`` (walking a street a third as long as the sidewalk way is no
+    gain); else None.
 
     The last resort for a long detour that none of the best-ranked candidates shortens,
     alone or together: on village's known map at ``a1a031a`` six of the first 60 pairs
@@ -501,7 +503,8 @@ def first_on_free_plan(policy, context: PlanContext, rows: np.ndarray, d_robot_m
         context.goal_xy_m,
         policy.cost_map,
     )
-    if path is not None and path.found and path.priced_length_m < d_robot_m - policy.min_gain_m:
+    found = path is not None and path.found
+    if found and _road_priced_m(path, policy) < d_robot_m - policy.min_gain_m:
         by_region = {c.region: c for c in (policy.candidate(int(row)) for row in rows)}
         relaxed = set(policy.relaxed)
         for region in plan.regions:
@@ -511,3 +514,8 @@ def first_on_free_plan(policy, context: PlanContext, rows: np.ndarray, d_robot_m
                 break  # the first region off limits is no candidate (out of sight)
     policy._useless[key] = where
     return None
+
+
+def _road_priced_m(path, policy) -> float:
+    """The path's priced length with each metre on road at the cost map's relaxed_road_cost."""
+    return path.priced_length_m + (policy.cost_map.relaxed_road_cost - 1.0) * path.road_m

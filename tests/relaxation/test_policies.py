@@ -189,6 +189,20 @@ def test_a_long_detour_no_ranked_candidate_shortens_opens_by_the_free_plan(ratio
         assert result.time_s < 20.0
 
 
+def test_the_free_plan_counts_its_road_metres_at_the_relaxed_road_cost():
+    # The same detour, the road priced so that its 6 m across cost more than the plaza's
+    # 380 m (70 x 6 = 420 m): the free plan is no gain, and the detour stands.
+    config = NavigatorConfig(
+        sensor=SensorConfig(full=True), cost_map=CostMapConfig(relaxed_road_cost=70.0)
+    )
+    world, policy, result = _run(
+        _detour_town(), (3.0, SOUTH_Y_M), (6.0, NORTH_Y_M), config=config, max_steps=4000,
+        weight=0.5,
+    )
+    assert result.status is NavigationStatus.REACHED
+    assert policy.decisions == [] and Label.ROAD not in set(world.visited_labels)
+
+
 # A lawn crosses the street next to the goal; a crosswalk either far away or close by.
 LAWN = (Label.GRASS, 110.0, 120.0)
 GOAL_BY_LAWN = (116.0, NORTH_Y_M)
