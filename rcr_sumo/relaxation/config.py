@@ -73,10 +73,10 @@ class RelaxationConfig:
     relax_out_of_sight: tuple[str, ...] = ("crosswalk", "grass")
     # A plan left longer than this many times d_min that none of the best-ranked candidates
     # shortens, alone or together, is a detour the ranking cannot open: the first region off
-    # limits on the plan that ignores the constraints is relaxed (if it shortens the walk).
-    # inf: never (the detour stands). On village's known map at a1a031a, six of the first
-    # 60 pairs planned sidewalk detours of 860-1430 m (1.9-4.7 times d_min) and walked them
-    # to the time limit.
+    # limits on the plan that ignores the constraints is relaxed, if that plan, its road
+    # metres at [cost_map] relaxed_road_cost, is shorter. inf: never (the detour stands).
+    # On village's known map at a1a031a, six of the first 60 pairs planned sidewalk
+    # detours of 860-1430 m (1.9-4.7 times d_min) and walked them to the time limit.
     long_detour_ratio: float = 1.5
 
     def __post_init__(self) -> None:
