@@ -430,17 +430,22 @@ def planned_distance_m(context: PlanContext) -> float:
     return float(context.path.priced_length_m)
 
 
-def _planned_through_m(context: PlanContext, task: Formula, candidate: Candidate, policy) -> float:
-    """The priced length of the relaxed ``task``'s plan through ``candidate`` (inf: none)."""
-    _, path = plan_route(
+def _plan_from_here(policy, context: PlanContext, task: Formula, through_region=None):
+    """``task``'s (plan, grid path) from where the agent stands, as the navigator plans."""
+    return plan_route(
         context.transition_system,
         to_buchi(task),
         context.start_region,
         context.agent_xy_m,
         context.goal_xy_m,
         policy.cost_map,
-        through_region=candidate.region,
+        through_region=through_region,
     )
+
+
+def _planned_through_m(context: PlanContext, task: Formula, candidate: Candidate, policy) -> float:
+    """The priced length of the relaxed ``task``'s plan through ``candidate`` (inf: none)."""
+    _, path = _plan_from_here(policy, context, task, candidate.region)
     return path.priced_length_m if path is not None and path.found else math.inf
 
 
@@ -458,14 +463,7 @@ def _first_on_joint_plan(policy, context, candidates, d_robot_m, where) -> Candi
     relaxed = {label: list(names) for label, names in policy._relaxed_by_label.items()}
     for candidate in candidates:
         relaxed.setdefault(candidate.label, []).append(candidate.region)
-    plan, path = plan_route(
-        context.transition_system,
-        to_buchi(relax_regions(policy.original_task, relaxed)),
-        context.start_region,
-        context.agent_xy_m,
-        context.goal_xy_m,
-        policy.cost_map,
-    )
+    plan, path = _plan_from_here(policy, context, relax_regions(policy.original_task, relaxed))
     if path is not None and path.found and path.priced_length_m < d_robot_m - policy.min_gain_m:
         by_region = {candidate.region: candidate for candidate in candidates}
         for region in plan.regions:
@@ -495,14 +493,8 @@ def first_on_free_plan(policy, context: PlanContext, rows: np.ndarray, d_robot_m
     if policy._known_useless(key, *where):
         return None
     constrained = set(constrained_classes(policy.original_task))
-    plan, path = plan_route(
-        context.transition_system,
-        to_buchi(drop_constraints(policy.original_task, constrained)),
-        context.start_region,
-        context.agent_xy_m,
-        context.goal_xy_m,
-        policy.cost_map,
-    )
+    free_task = drop_constraints(policy.original_task, constrained)
+    plan, path = _plan_from_here(policy, context, free_task)
     found = path is not None and path.found
     if found and _road_priced_m(path, policy) < d_robot_m - policy.min_gain_m:
         by_region = {c.region: c for c in (policy.candidate(int(row)) for row in rows)}
