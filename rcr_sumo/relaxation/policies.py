@@ -262,8 +262,7 @@ class RelaxationPolicy:
         path is not planned at all: on downtown 150 of 152 trials were such (the plan stayed
         the same), at 25 ms each.
         """
-        x_m, y_m = context.agent_xy_m
-        state = (len(self.relaxed), dict(context.transition_system.region_prices))
+        x_m, y_m, state = _trial_place(self, context)
         tried = 0
         for scored in ranked:
             candidate = scored.candidate
@@ -430,6 +429,13 @@ def planned_distance_m(context: PlanContext) -> float:
     return float(context.path.priced_length_m)
 
 
+def _trial_place(policy, context: PlanContext) -> tuple[float, float, tuple]:
+    """Where and in what state a trial is made (x, y, (relaxations made, region prices)):
+    a trial found useless is not repeated nearby in the same state."""
+    x_m, y_m = context.agent_xy_m
+    return x_m, y_m, (len(policy.relaxed), dict(context.transition_system.region_prices))
+
+
 def _plan_from_here(policy, context: PlanContext, task: Formula, through_region=None):
     """``task``'s (plan, grid path) from where the agent stands, as the navigator plans."""
     return plan_route(
@@ -487,12 +493,11 @@ def first_on_free_plan(policy, context: PlanContext, rows: np.ndarray, d_robot_m
     trials get through before the agent has walked far enough to try the first again.
     Remembered like a single trial (not tried again nearby with nothing changed).
     """
-    x_m, y_m = context.agent_xy_m
-    where = (x_m, y_m, (len(policy.relaxed), dict(context.transition_system.region_prices)))
+    where = _trial_place(policy, context)
     key = "free plan"
     if policy._known_useless(key, *where):
         return None
-    constrained = set(constrained_classes(policy.original_task))
+    constrained = set(policy._classes)
     free_task = drop_constraints(policy.original_task, constrained)
     plan, path = _plan_from_here(policy, context, free_task)
     found = path is not None and path.found
