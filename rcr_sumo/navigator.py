@@ -401,10 +401,10 @@ class Navigator:
         self._reason = reason
 
     def _track_task(self, pose) -> None:
-        snap_m = self.config.cost_map.start_snap_m
-        broken = self._tracker.walk_to(self._planner.ts, pose.x_m, pose.y_m, snap_m)
-        if broken is not None:
+        ts, snap_m = self._planner.ts, self.config.cost_map.start_snap_m
+        if (broken := self._tracker.walk_to(ts, pose.x_m, pose.y_m, snap_m)) is not None:
             self._fail(NavigationStatus.VIOLATED, f"entering {broken} broke the task")
+        self._schedule.note_region(self._tracker.region, pose, self._planner.path)
 
     # --- commands ----------------------------------------------------------------------
     def _command(self, pose) -> DwaCommand | None:

@@ -464,16 +464,17 @@ class _EpisodeLoop:
     def _relaxed_region_records(self) -> list[dict]:
         records = []
         region_map = self.navigator.region_map
-        for name in self.policy.relaxed:
-            index = region_map.index_of_name.get(name) if region_map is not None else None
-            if index is None:
+        for name in self.policy.relaxed:  # instance names: every piece is relaxed
+            pieces = region_map.indices_of_instance.get(name) if region_map is not None else None
+            if not pieces:
                 continue
-            rows, cols = np.unravel_index(region_map.cells_of(index), self.semantic.shape)
+            cells = np.concatenate([region_map.cells_of(index) for index in pieces])
+            rows, cols = np.unravel_index(cells, self.semantic.shape)
             xs, ys = self.semantic.cell_centre(rows, cols)
             records.append(
                 {
                     "region": name,
-                    "label": region_map.regions[index].label,
+                    "label": region_map.regions[pieces[0]].label,
                     "cells_xy_m": np.column_stack([xs, ys]).round(2).tolist(),
                     "cell_size_m": self.semantic.resolution_m,
                 }

@@ -63,7 +63,7 @@ class GuiView:
         shapes = {}
         for index, region in enumerate(region_map.regions):
             label = region.label.key
-            if region.name in relaxed:
+            if region.instance_name in relaxed:
                 color = RELAXED_COLOR
             elif label in self._constrained:
                 color = CLASS_COLORS.get(label, OTHER_CLASS_COLOR)

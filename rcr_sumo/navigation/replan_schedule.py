@@ -8,7 +8,8 @@ the last plan. Ground that only confirms the plan (a sidewalk where the optimist
 assumed one could walk) waits for the periodic replan (``periodic_replan_s``), which picks up
 shortcuts. Between plans the policy is shown the plan again every
 ``trigger_check_interval_s``. An agent that has not moved for ``stuck_replan_s`` while
-nothing held it at a kerb replans from where it stands.
+nothing held it at a kerb replans from where it stands, and so does one that has entered a
+region its corridor leaves out.
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ class ReplanSchedule:
         self._trigger_checked_s = -math.inf  # when the policy last saw the plan
         # (time [s], x [m], y [m]) since when the agent has stayed near that point, unheld
         self._still_since: tuple[float, float, float] | None = None
+        self._region: str | None = None  # the region the agent was last seen in
 
     def new_task(self, free_labels: np.ndarray) -> None:
         """The task changed: replan at the next step, judging new ground by its labels."""
@@ -90,6 +92,19 @@ class ReplanSchedule:
         elif time_s - still[0] >= cfg.stuck_replan_s:
             self.due_s = -math.inf
             self._still_since = (time_s, pose.x_m, pose.y_m)
+
+    def note_region(self, region: str | None, pose, path: GlobalPath | None) -> None:
+        """Replan at the next step when the agent enters a region outside its corridor (a
+        tight corner's rollout, a dodge): the plan from there keeps it among regions the
+        task allows. From outside the corridor the local planner steers back to the path
+        over whatever lies between; on village's pair 66 at ``9e12589`` the agent cut a
+        corner into a sidewalk its corridor left out and from there walked onto a road the
+        task forbade."""
+        if region == self._region:
+            return
+        self._region = region
+        if path is not None and path.found and bool(path.corridor.blocked_at(pose.x_m, pose.y_m)):
+            self.due_s = -math.inf
 
     def planned(self, time_s: float) -> None:
         """A replan was made at ``time_s``: nothing is due until new ground is seen."""

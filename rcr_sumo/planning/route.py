@@ -41,15 +41,15 @@ def plan_route(
 
     ``start_states`` are the Büchi states the run is in (default: a fresh run of ``buchi``
     started in ``start_region``, as after a change of task). With ``through_region``, a task
-    plan that does not enter that region gets no grid path (the path is None): the question
-    was what walking through it would give.
+    plan that does not enter that region (any piece of it: a name or an instance name) gets
+    no grid path (the path is None): the question was what walking through it would give.
     """
     if start_states is None:
         start_states = initial_buchi_states(ts, buchi, start_region)
     if not start_states:
         return plan_task(ts, buchi, start_region), None  # explains the violation
     plan = plan_task(ts, buchi, start_region, start_states)
-    if not plan.found or (through_region is not None and through_region not in plan.regions):
+    if not plan.found or (through_region is not None and not _enters(ts, plan, through_region)):
         return plan, None
     path = plan_global_path(
         ts,
@@ -61,3 +61,9 @@ def plan_route(
         blocked_discs,
     )
     return plan, path
+
+
+def _enters(ts: TransitionSystem, plan: TaskPlan, region: str) -> bool:
+    """Whether ``plan`` enters ``region`` (a region's name or its instance name)."""
+    region_of = ts.region_map.region
+    return any(name == region or region_of(name).instance_name == region for name in plan.regions)

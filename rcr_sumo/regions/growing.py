@@ -90,6 +90,14 @@ class Region:
         """The region's class proposition (``road``, ``sidewalk``, ``unknown``...)."""
         return self.label.key
 
+    @property
+    def instance_name(self) -> str:
+        """The proposition shared by all pieces of this region's key, e.g. ``road_12`` for
+        both ``road_12`` and ``road_12_1``: what a relaxation names. Pieces are an artefact of
+        the raster (two parts of one street touching at a corner) and of sensing (a street
+        seen in parts); a piece's rank can change when cells are sensed, its key cannot."""
+        return f"{self.label.key}_{self.number}"
+
 
 @dataclass(frozen=True)
 class Adjacency:
@@ -133,6 +141,14 @@ class RegionMap:
     @cached_property
     def index_of_name(self) -> dict[str, int]:
         return {region.name: i for i, region in enumerate(self.regions)}
+
+    @cached_property
+    def indices_of_instance(self) -> dict[str, tuple[int, ...]]:
+        """Region indices by :attr:`Region.instance_name` (all pieces of one key)."""
+        out: dict[str, list[int]] = {}
+        for i, region in enumerate(self.regions):
+            out.setdefault(region.instance_name, []).append(i)
+        return {name: tuple(indices) for name, indices in out.items()}
 
     @cached_property
     def region_of_cell(self) -> np.ndarray:

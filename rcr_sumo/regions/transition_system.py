@@ -5,7 +5,9 @@ transition joins two regions that touch, and every region has a self-loop (the r
 stay where it is). ``L(s)`` (:meth:`TransitionSystem.props`) holds
 
 - the region's class (``road``, ``sidewalk``, ``crosswalk``, ``grass``, ``unknown``);
-- its own name (``road_12``), so a task can speak of (and a relaxation free) one region;
+- its own name (``road_12``, or ``road_12_1`` for a second piece of the same key) and its
+  instance name (``road_12`` for every piece), so a task can speak of (and a relaxation
+  free) one region whichever pieces the raster or the sensor cut it into;
 - ``goal`` in the region holding the goal point, plus any extra propositions the caller
   attaches to regions (``extra_props``).
 
@@ -63,7 +65,7 @@ class TransitionSystem:
     def props(self, region: str) -> frozenset[str]:
         """L(region): the propositions true in ``region``."""
         base = self.region_map.region(region)
-        props = {base.class_name, base.name}
+        props = {base.class_name, base.name, base.instance_name}
         if region == self.goal_region:
             props.add(GOAL_PROP)
         props |= self.extra_props.get(region, frozenset())
@@ -89,13 +91,16 @@ class TransitionSystem:
                 if symbol is None:
                     symbol = by_label[region.label] = frozenset({region.class_name}) & mentioned
                 symbols.append(symbol)
-            index_of = self.region_map.index_of_name
-            special = {name for name in mentioned if name in index_of}
-            special |= {name for name in self.extra_props if self.extra_props[name] & mentioned}
+            index_of, pieces = self.region_map.index_of_name, self.region_map.indices_of_instance
+            special = {index_of[name] for name in mentioned if name in index_of}
+            special.update(i for name in mentioned for i in pieces.get(name, ()))
+            special.update(
+                index_of[name] for name in self.extra_props if self.extra_props[name] & mentioned
+            )
             if self.goal_region is not None and GOAL_PROP in mentioned:
-                special.add(self.goal_region)
-            for name in special:
-                symbols[index_of[name]] = self.props(name) & mentioned
+                special.add(index_of[self.goal_region])
+            for i in special:
+                symbols[i] = self.props(regions[i].name) & mentioned
         self._symbol_cache[mentioned] = symbols
         return symbols
 

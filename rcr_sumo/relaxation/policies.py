@@ -300,16 +300,18 @@ class RelaxationPolicy:
         return relax_regions(self.original_task, relaxed)
 
     def _candidate_table(self, region_map) -> tuple:
-        """(candidates, names, centres, S_c) of every constrained region of a region map.
+        """(candidates, names, centres, S_c) of every constrained region of a region map,
+        one per instance (all pieces of a key, :attr:`Region.instance_name`).
 
         Built once per region map: the navigator keeps its RegionMap while no cell changes,
         so successive relaxations and trigger checks reuse it.
         """
         if self._table_of is not region_map:
+            regions = region_map.regions
             candidates = [
-                Candidate(region.name, region.class_name, region.centre_xy_m)
-                for region in region_map.regions
-                if region.class_name in self._classes
+                _instance_candidate([regions[i] for i in indices])
+                for indices in region_map.indices_of_instance.values()
+                if regions[indices[0]].class_name in self._classes
             ]
             names = np.array([c.region for c in candidates], dtype=object)
             centres = np.array([c.centre_xy_m for c in candidates], float).reshape(-1, 2)
@@ -414,11 +416,28 @@ def frontier_regions(context: PlanContext, classes, relaxed: set[str]) -> set[st
                 continue
             seen.add(j)
             region = regions[j]
-            if region.class_name in classes and region.name not in relaxed:
-                frontier.add(region.name)
+            if region.class_name in classes and region.instance_name not in relaxed:
+                frontier.add(region.instance_name)
             else:
                 stack.append(j)
     return frontier
+
+
+def _instance_candidate(pieces) -> Candidate:
+    """The candidate for one instance's pieces, centred at their cells' centroid."""
+    first = pieces[0]
+    if len(pieces) == 1:
+        return Candidate(first.instance_name, first.class_name, first.centre_xy_m)
+    area_m2 = np.array([piece.area_m2 for piece in pieces])
+    centres = np.array([piece.centre_xy_m for piece in pieces])
+    x_m, y_m = (area_m2 @ centres) / area_m2.sum()
+    return Candidate(first.instance_name, first.class_name, (float(x_m), float(y_m)))
+
+
+def _instances_on(plan, ts) -> list[str]:
+    """The instance names of a plan's regions, in the order it enters them."""
+    region_of = ts.region_map.region
+    return [region_of(name).instance_name for name in plan.regions]
 
 
 def planned_distance_m(context: PlanContext) -> float:
@@ -472,7 +491,7 @@ def _first_on_joint_plan(policy, context, candidates, d_robot_m, where) -> Candi
     plan, path = _plan_from_here(policy, context, relax_regions(policy.original_task, relaxed))
     if path is not None and path.found and path.priced_length_m < d_robot_m - policy.min_gain_m:
         by_region = {candidate.region: candidate for candidate in candidates}
-        for region in plan.regions:
+        for region in _instances_on(plan, context.transition_system):
             if region in by_region:
                 return by_region[region]
     policy._useless[key] = (x_m, y_m, state)
@@ -503,11 +522,11 @@ def first_on_free_plan(policy, context: PlanContext, rows: np.ndarray, d_robot_m
     found = path is not None and path.found
     if found and _road_priced_m(path, policy) < d_robot_m - policy.min_gain_m:
         by_region = {c.region: c for c in (policy.candidate(int(row)) for row in rows)}
-        relaxed = set(policy.relaxed)
-        for region in plan.regions:
+        relaxed, ts = set(policy.relaxed), context.transition_system
+        for name, region in zip(plan.regions, _instances_on(plan, ts), strict=True):
             if region in by_region:
                 return by_region[region]
-            if region not in relaxed and context.transition_system.props(region) & constrained:
+            if region not in relaxed and ts.props(name) & constrained:
                 break  # the first region off limits is no candidate (out of sight)
     policy._useless[key] = where
     return None

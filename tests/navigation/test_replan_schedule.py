@@ -134,3 +134,21 @@ def test_an_agent_held_at_a_kerb_or_walking_does_not_replan_for_standing_still()
     assert _stand(schedule, still, held=True) == []
     walking = [(5.0 + 0.14 * step, Y_M) for step in range(250)]
     assert _stand(schedule, walking, start_s=PLANNED_S + 30.0) == []
+
+
+def test_entering_a_region_outside_the_corridor_replans_once():
+    field, _, schedule, _ = _world()
+    allowed = np.zeros(field.shape, bool)
+    allowed[int((Y_M - 2.0) / RESOLUTION_M) : int((Y_M + 2.0) / RESOLUTION_M), :] = True
+    corridor = Corridor(0, 0, allowed, np.ones(field.shape), RESOLUTION_M, (0.0, 0.0))
+    path = GlobalPath(True, smoothed_xy_m=np.array([[5.0, Y_M], [95.0, Y_M]]), corridor=corridor)
+    inside, outside = Pose(5.0, Y_M, 0.0), Pose(5.0, Y_M - 3.0, 0.0)
+    schedule.note_region("sidewalk_1", inside, path)
+    assert not schedule.replan_due(PLANNED_S + 0.1, has_path=True)  # in a corridor region
+    schedule.note_region("sidewalk_1", outside, path)
+    assert not schedule.replan_due(PLANNED_S + 0.2, has_path=True)  # the same region: no news
+    schedule.note_region("sidewalk_2", outside, path)
+    assert schedule.replan_due(PLANNED_S + 0.3, has_path=True)  # a new region, off the corridor
+    schedule.planned(PLANNED_S + 0.3)
+    schedule.note_region("sidewalk_2", outside, path)
+    assert not schedule.replan_due(PLANNED_S + 0.4, has_path=True)  # once per entry
