@@ -25,7 +25,7 @@ from rcr_sumo.planning.dwa import (
 )
 from rcr_sumo.planning.global_path import Corridor
 from rcr_sumo.planning.vehicle_prediction import route_circles
-from rcr_sumo.sim.interface import MovingObstacle, World
+from rcr_sumo.sim.interface import MovingObstacle, Pose, World, unicycle_step
 
 
 def local_command(
@@ -43,7 +43,7 @@ def local_command(
         dwa = replace(dwa, weight_speed=crossing.hurry_weight_speed)
     elif guard.stepping_back or guard.backing_off:
         turn = _turn_to_walk(state, path_xy, dwa)
-        if turn is not None:
+        if turn is not None and _turn_keeps_inside(state, path_xy, corridor, dwa):
             return turn
     return dwa_control(state, path_xy, corridor, circles, dwa)
 
@@ -87,6 +87,30 @@ def _turn_to_walk(state: RobotState, path_xy: np.ndarray, dwa: DwaConfig) -> Dwa
     if abs(math.remainder(heading - state.yaw_rad, math.tau)) <= math.radians(30.0):
         return None
     return turn_on_the_spot(state, heading, dwa)
+
+
+def _turn_keeps_inside(
+    state: RobotState, path_xy: np.ndarray, corridor: Corridor | None, dwa: DwaConfig
+) -> bool:
+    """Whether turning on the spot until the agent stands (it slides on as it brakes) keeps
+    it inside its corridor, or it is outside already; else the DWA, which only takes arcs it
+    can stop inside, turns it. On town10hd-known's pair 5 at ``9e12589`` the agent, a step
+    onto a relaxed road at 1.35 m/s, turned to step back and slid 0.7 m on into a crosswalk
+    its task forbade."""
+    if corridor is None or corridor.blocked_at(state.x_m, state.y_m):
+        return True
+    pose = Pose(state.x_m, state.y_m, state.yaw_rad)
+    speed_mps, yaw_rate_radps = state.speed_mps, state.yaw_rate_radps
+    for _ in range(math.ceil(speed_mps / (dwa.max_accel_mps2 * dwa.dt_s)) + 1):  # to a stop
+        now = RobotState(pose.x_m, pose.y_m, pose.yaw_rad, speed_mps, yaw_rate_radps)
+        turn = _turn_to_walk(now, path_xy, dwa) or turn_on_the_spot(now, pose.yaw_rad, dwa)
+        speed_mps, yaw_rate_radps = turn.speed_mps, turn.yaw_rate_radps
+        pose = unicycle_step(pose, speed_mps, yaw_rate_radps, dwa.dt_s)
+        if corridor.blocked_at(pose.x_m, pose.y_m):
+            return False
+        if speed_mps <= 0.0:
+            break
+    return True
 
 
 class Odometer:
