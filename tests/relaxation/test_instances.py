@@ -7,7 +7,6 @@ On village at ``3c1f5f0`` (pair 11, the map sensed as the agent walks) the agent
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from rcr_sumo.ltl import parse, to_buchi
