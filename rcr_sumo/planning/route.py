@@ -63,7 +63,13 @@ def plan_route(
     return plan, path
 
 
+def instances_on(ts: TransitionSystem, plan: TaskPlan) -> list[str]:
+    """The instance names (:attr:`Region.instance_name`) of a plan's regions, in the order
+    it enters them."""
+    region_of = ts.region_map.region
+    return [region_of(name).instance_name for name in plan.regions]
+
+
 def _enters(ts: TransitionSystem, plan: TaskPlan, region: str) -> bool:
     """Whether ``plan`` enters ``region`` (a region's name or its instance name)."""
-    region_of = ts.region_map.region
-    return any(name == region or region_of(name).instance_name == region for name in plan.regions)
+    return region in plan.regions or region in instances_on(ts, plan)

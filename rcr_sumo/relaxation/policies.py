@@ -49,7 +49,7 @@ import numpy as np
 from rcr_sumo.ltl import Formula, to_buchi
 from rcr_sumo.maps.semantic_map import WALKABLE_CLASSES
 from rcr_sumo.planning.global_path import CostMapConfig
-from rcr_sumo.planning.route import plan_route
+from rcr_sumo.planning.route import instances_on, plan_route
 from rcr_sumo.planning.task_policy import PlanContext
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.relaxation.plugins import method_class
@@ -434,12 +434,6 @@ def _instance_candidate(pieces) -> Candidate:
     return Candidate(first.instance_name, first.class_name, (float(x_m), float(y_m)))
 
 
-def _instances_on(plan, ts) -> list[str]:
-    """The instance names of a plan's regions, in the order it enters them."""
-    region_of = ts.region_map.region
-    return [region_of(name).instance_name for name in plan.regions]
-
-
 def planned_distance_m(context: PlanContext) -> float:
     """``d_robot``: the length of the planned path to the goal, its unseen metres at their
     price (``CostMapConfig.unseen_cost``; 1: the plain length); inf when there is none."""
@@ -491,7 +485,7 @@ def _first_on_joint_plan(policy, context, candidates, d_robot_m, where) -> Candi
     plan, path = _plan_from_here(policy, context, relax_regions(policy.original_task, relaxed))
     if path is not None and path.found and path.priced_length_m < d_robot_m - policy.min_gain_m:
         by_region = {candidate.region: candidate for candidate in candidates}
-        for region in _instances_on(plan, context.transition_system):
+        for region in instances_on(context.transition_system, plan):
             if region in by_region:
                 return by_region[region]
     policy._useless[key] = (x_m, y_m, state)
@@ -523,7 +517,7 @@ def first_on_free_plan(policy, context: PlanContext, rows: np.ndarray, d_robot_m
     if found and _road_priced_m(path, policy) < d_robot_m - policy.min_gain_m:
         by_region = {c.region: c for c in (policy.candidate(int(row)) for row in rows)}
         relaxed, ts = set(policy.relaxed), context.transition_system
-        for name, region in zip(plan.regions, _instances_on(plan, ts), strict=True):
+        for name, region in zip(plan.regions, instances_on(ts, plan), strict=True):
             if region in by_region:
                 return by_region[region]
             if region not in relaxed and ts.props(name) & constrained:
