@@ -41,7 +41,7 @@ class Label(IntEnum):
     @property
     def key(self) -> str:
         """Lower-case name, as used in LTL propositions (``road``, ``crosswalk``...)."""
-        return self.name.lower()
+        return _LABEL_KEYS[self]  # not self.name.lower(): 0.4 us, 200 000 times an episode
 
     @classmethod
     def from_key(cls, key: str) -> Label:
@@ -51,6 +51,8 @@ class Label(IntEnum):
             known = ", ".join(label.key for label in cls)
             raise MapError(f"unknown label {key!r}; known labels: {known}") from None
 
+
+_LABEL_KEYS = tuple(label.name.lower() for label in sorted(Label))  # by value, 0, 1, ..
 
 # The ground an agent can walk on, as class keys in the order results and tables list them:
 # what an episode measures its walk in, and what a task can forbid (and a relaxation free).

@@ -84,13 +84,7 @@ class TransitionSystem:
         if mentioned is None:
             symbols = [self.props(r.name) for r in regions]
         else:
-            by_label: dict = {}
-            symbols = []
-            for region in regions:
-                symbol = by_label.get(region.label)
-                if symbol is None:
-                    symbol = by_label[region.label] = frozenset({region.class_name}) & mentioned
-                symbols.append(symbol)
+            symbols = list(self._class_symbols(mentioned & self._class_names))
             index_of, pieces = self.region_map.index_of_name, self.region_map.indices_of_instance
             special = {index_of[name] for name in mentioned if name in index_of}
             special.update(i for name in mentioned for i in pieces.get(name, ()))
@@ -103,6 +97,22 @@ class TransitionSystem:
                 symbols[i] = self.props(regions[i].name) & mentioned
         self._symbol_cache[mentioned] = symbols
         return symbols
+
+    @cached_property
+    def _class_names(self) -> frozenset[str]:
+        return frozenset(region.class_name for region in self.region_map.regions)
+
+    def _class_symbols(self, classes: frozenset[str]) -> list[frozenset[str]]:
+        """Each region's class if it is one of ``classes``, else nothing (by index): the
+        part of :meth:`symbols` every task mentioning those classes shares (a trigger
+        check's trials differ only in the region names they mention)."""
+        key = ("classes", classes)
+        cached = self._symbol_cache.get(key)
+        if cached is None:
+            by_class = {name: frozenset({name}) & classes for name in self._class_names}
+            cached = [by_class[region.class_name] for region in self.region_map.regions]
+            self._symbol_cache[key] = cached
+        return cached
 
     def successors(self, region: str) -> list[tuple[str, float]]:
         """(region, cost_m) pairs reachable in one transition, ``region`` itself included."""

@@ -51,6 +51,7 @@ from rcr_sumo.maps.semantic_map import WALKABLE_CLASSES
 from rcr_sumo.planning.global_path import CostMapConfig
 from rcr_sumo.planning.route import instances_on, plan_route
 from rcr_sumo.planning.task_policy import PlanContext
+from rcr_sumo.relaxation.automata import RelaxedTaskAutomata
 from rcr_sumo.relaxation.config import RelaxationConfig
 from rcr_sumo.relaxation.plugins import method_class
 from rcr_sumo.relaxation.rewrite import drop_constraints, negative_occurrences, relax_regions
@@ -167,6 +168,7 @@ class RelaxationPolicy:
         self._table_of = None  # the region map the candidate table was built for
         self._table: tuple = ()
         self._relaxed_by_label: dict[str, list[str]] = {}
+        self._automata = RelaxedTaskAutomata(self.original_task)  # the trials' automata
         # the budget trigger's (walked then [m], allowed [m]): set at the first check
         self._allowance: tuple[float, float] | None = None
 
@@ -271,7 +273,7 @@ class RelaxationPolicy:
             if tried == (self.trial_candidates if limit is None else limit):
                 break
             tried += 1
-            length_m = _planned_through_m(context, self._task_with(candidate), candidate, self)
+            length_m = _planned_through_m(context, self._relaxed_with([candidate]), candidate, self)
             if length_m < d_robot_m - self.min_gain_m:
                 return candidate
             self._useless[candidate.region] = (x_m, y_m, state)
@@ -295,9 +297,14 @@ class RelaxationPolicy:
         Rebuilt from the original each time (not rewritten step by step): the automaton's
         guards stay linear in the number of relaxed regions (see ``relax_regions``).
         """
+        return relax_regions(self.original_task, self._relaxed_with([candidate]))
+
+    def _relaxed_with(self, candidates: Iterable[Candidate]) -> dict[str, list[str]]:
+        """{class: region names} of the regions relaxed so far and ``candidates``."""
         relaxed = {label: list(names) for label, names in self._relaxed_by_label.items()}
-        relaxed.setdefault(candidate.label, []).append(candidate.region)
-        return relax_regions(self.original_task, relaxed)
+        for candidate in candidates:
+            relaxed.setdefault(candidate.label, []).append(candidate.region)
+        return relaxed
 
     def _candidate_table(self, region_map) -> tuple:
         """(candidates, names, centres, S_c) of every constrained region of a region map,
@@ -449,11 +456,12 @@ def _trial_place(policy, context: PlanContext) -> tuple[float, float, tuple]:
     return x_m, y_m, (len(policy.relaxed), dict(context.transition_system.region_prices))
 
 
-def _plan_from_here(policy, context: PlanContext, task: Formula, through_region=None):
-    """``task``'s (plan, grid path) from where the agent stands, as the navigator plans."""
+def _plan_from_here(policy, context: PlanContext, automaton, through_region=None):
+    """The (plan, grid path) of a task's ``automaton`` from where the agent stands, as the
+    navigator plans."""
     return plan_route(
         context.transition_system,
-        to_buchi(task),
+        automaton,
         context.start_region,
         context.agent_xy_m,
         context.goal_xy_m,
@@ -462,9 +470,11 @@ def _plan_from_here(policy, context: PlanContext, task: Formula, through_region=
     )
 
 
-def _planned_through_m(context: PlanContext, task: Formula, candidate: Candidate, policy) -> float:
-    """The priced length of the relaxed ``task``'s plan through ``candidate`` (inf: none)."""
-    _, path = _plan_from_here(policy, context, task, candidate.region)
+def _planned_through_m(context: PlanContext, relaxed, candidate: Candidate, policy) -> float:
+    """The priced length of the plan through ``candidate`` of the task with ``relaxed``
+    ({class: region names}, ``candidate`` among them) allowed (inf: none)."""
+    automaton = policy._automata.automaton(relaxed)
+    _, path = _plan_from_here(policy, context, automaton, candidate.region)
     return path.priced_length_m if path is not None and path.found else math.inf
 
 
@@ -479,10 +489,8 @@ def _first_on_joint_plan(policy, context, candidates, d_robot_m, where) -> Candi
     key = "together: " + " ".join(candidate.region for candidate in candidates)
     if len(candidates) < 2 or policy._known_useless(key, x_m, y_m, state):
         return None
-    relaxed = {label: list(names) for label, names in policy._relaxed_by_label.items()}
-    for candidate in candidates:
-        relaxed.setdefault(candidate.label, []).append(candidate.region)
-    plan, path = _plan_from_here(policy, context, relax_regions(policy.original_task, relaxed))
+    automaton = policy._automata.automaton(policy._relaxed_with(candidates))
+    plan, path = _plan_from_here(policy, context, automaton)
     if path is not None and path.found and path.priced_length_m < d_robot_m - policy.min_gain_m:
         by_region = {candidate.region: candidate for candidate in candidates}
         for region in instances_on(context.transition_system, plan):
@@ -512,7 +520,7 @@ def first_on_free_plan(policy, context: PlanContext, rows: np.ndarray, d_robot_m
         return None
     constrained = set(policy._classes)
     free_task = drop_constraints(policy.original_task, constrained)
-    plan, path = _plan_from_here(policy, context, free_task)
+    plan, path = _plan_from_here(policy, context, to_buchi(free_task))
     found = path is not None and path.found
     if found and _road_priced_m(path, policy) < d_robot_m - policy.min_gain_m:
         by_region = {c.region: c for c in (policy.candidate(int(row)) for row in rows)}
