@@ -32,17 +32,22 @@ def random_relaxed(rng: np.random.Generator) -> dict[str, list[str]]:
     return relaxed
 
 
-@pytest.mark.parametrize("text", TASKS)
-def test_every_relaxed_task_gets_the_automaton_direct_translation_gives(text):
+def shared_and_direct(text: str, seed: int, count: int):
+    """(relaxed, the shared automaton, direct translation) for ``count`` random relaxations
+    of one task, asked of one RelaxedTaskAutomata in turn."""
     task = parse(text)
     automata = RelaxedTaskAutomata(task)
-    rng = np.random.default_rng(5)
-    for _ in range(150):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
         relaxed = random_relaxed(rng)
-        direct = to_buchi(relax_regions(task, relaxed))
-        shared = automata.automaton(relaxed)
+        yield relaxed, automata.automaton(relaxed), to_buchi(relax_regions(task, relaxed))
+
+
+@pytest.mark.parametrize("text", TASKS)
+def test_every_relaxed_task_gets_the_automaton_direct_translation_gives(text):
+    for relaxed, shared, direct in shared_and_direct(text, seed=5, count=150):
         assert shared == direct  # states, edges in order, cubes, propositions, formula
-        assert shared.formula == relax_regions(task, relaxed)
+        assert shared.formula == relax_regions(parse(text), relaxed)
 
 
 def test_trials_of_one_class_share_a_few_translations():
@@ -69,13 +74,8 @@ def random_letter(rng: np.random.Generator, relaxed: dict[str, list[str]]) -> se
 
 
 def test_where_direct_translation_varies_the_shared_automaton_keeps_its_language():
-    task = parse(TIED_TASK)
-    automata = RelaxedTaskAutomata(task)
     rng = np.random.default_rng(11)
-    for _ in range(60):
-        relaxed = random_relaxed(rng)
-        direct = to_buchi(relax_regions(task, relaxed))
-        shared = automata.automaton(relaxed)
+    for relaxed, shared, direct in shared_and_direct(TIED_TASK, seed=11, count=60):
         assert shared.formula == direct.formula
         for _ in range(20):
             prefix = [random_letter(rng, relaxed) for _ in range(int(rng.integers(0, 4)))]
