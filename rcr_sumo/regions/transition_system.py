@@ -54,6 +54,8 @@ class TransitionSystem:
     _neighbours: list = field(default_factory=list, repr=False)
     _weights_m: list = field(default_factory=list, repr=False)
     _symbol_cache: dict = field(default_factory=dict, repr=False, compare=False)
+    # classes mentioned -> each region's class symbol (see _class_symbols)
+    _class_symbol_cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def regions(self) -> tuple[str, ...]:
@@ -106,12 +108,11 @@ class TransitionSystem:
         """Each region's class if it is one of ``classes``, else nothing (by index): the
         part of :meth:`symbols` every task mentioning those classes shares (a trigger
         check's trials differ only in the region names they mention)."""
-        key = ("classes", classes)
-        cached = self._symbol_cache.get(key)
+        cached = self._class_symbol_cache.get(classes)
         if cached is None:
             by_class = {name: frozenset({name}) & classes for name in self._class_names}
             cached = [by_class[region.class_name] for region in self.region_map.regions]
-            self._symbol_cache[key] = cached
+            self._class_symbol_cache[classes] = cached
         return cached
 
     def successors(self, region: str) -> list[tuple[str, float]]:
